@@ -1,0 +1,84 @@
+cmake_minimum_required(VERSION 3.25)
+project(angle_gateway VERSION 0.1.0 DESCRIPTION "CAN-bus angle encoder gateway for TMAG6180/6181"
+        LANGUAGES CXX)
+
+# ---------------------------------------------------------------------------
+# Options
+option(AGW_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+option(AGW_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(AGW_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
+option(AGW_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(AGW_VCAN_TESTS "Register the end-to-end vcan tests with CTest" ON)
+
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+# ---------------------------------------------------------------------------
+# Dependencies: Debian packages only (see README "Dependencies").
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+find_package(GTest REQUIRED)
+if(AGW_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# ---------------------------------------------------------------------------
+# Project-wide compile settings, applied through an interface target so that
+# third-party code is not affected.
+add_library(agw_warnings INTERFACE)
+target_compile_options(agw_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Woverloaded-virtual
+  -Wimplicit-fallthrough -Wformat=2 -Wnull-dereference -Wcast-qual
+  $<$<BOOL:${AGW_WERROR}>:-Werror>)
+target_include_directories(agw_warnings INTERFACE ${PROJECT_SOURCE_DIR})
+
+if(AGW_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+enable_testing()
+include(GoogleTest)
+
+# agw_add_gtest(NAME SOURCES... LIBS ...) — one GoogleTest executable, tests discovered by CTest.
+function(agw_add_gtest name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE agw_warnings GTest::gtest GTest::gtest_main ${T_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    AGW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    AGW_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "unit;${T_LABELS}" ENVIRONMENT "AGW_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endfunction()
+
+# agw_add_benchmark(NAME SOURCES... LIBS ...) — a Google Benchmark executable (not a test).
+function(agw_add_benchmark name)
+  if(NOT AGW_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(B "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${B_SOURCES})
+  target_link_libraries(${name} PRIVATE agw_warnings benchmark::benchmark ${B_LIBS})
+  set_property(GLOBAL APPEND PROPERTY AGW_BENCHMARKS ${name})
+endfunction()
+
+add_subdirectory(calib)
+add_subdirectory(protocol)
+add_subdirectory(gateway)
+if(AGW_VCAN_TESTS)
+  add_subdirectory(vcan_tests)
+endif()
