@@ -1,5 +1,7 @@
 # gateway/ — the angle-gateway daemon.
-add_subdirectory(can)
-add_subdirectory(store)
-add_subdirectory(security)
-add_subdirectory(commands)
+add_subdirectory(loop)      # EventLoop: epoll + timerfd + signalfd
+add_subdirectory(can)       # SocketCAN I/O, error frames, interface watching
+add_subdirectory(store)     # persistent calibration (atomic, checksummed)
+add_subdirectory(security)  # seed/key session (UDS 0x27 style)
+add_subdirectory(commands)  # CalCommand state machine
+add_subdirectory(source)    # sample sources: sim, replay, hw
