@@ -1,1 +1,7 @@
-# placeholder: filled in by the module's owner
+# protocol/dbc — DBC model, parser and writer (see DESIGN.md).
+add_library(agw_dbc STATIC
+  src/model.cpp
+  src/diagnostic.cpp
+  src/parser.cpp
+  src/writer.cpp)
+target_link_libraries(agw_dbc PUBLIC agw_warnings PRIVATE fmt::fmt)

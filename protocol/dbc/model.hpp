@@ -138,6 +138,7 @@ struct EnvironmentVariable {
   std::vector<std::string> access_nodes;
   std::string comment;
   std::vector<Attribute> attributes;
+  std::vector<ValueDescription> choices;  ///< VAL_ <env-var> … (raw value → text)
   friend bool operator==(const EnvironmentVariable&, const EnvironmentVariable&) = default;
 };
 
@@ -193,9 +194,28 @@ struct Database {
   std::vector<RelationAttribute> relation_attributes;
   std::string comment;  ///< network CM_ "…";
 
+  /// CANdb++'s pseudo-message `BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG` (id 0x40000000 with
+  /// `extended` set): signals that belong to no frame. It is never on the bus, is exempt from the
+  /// layout checks and is deliberately not in `messages` (nor found by find_message), so codecs
+  /// never see it; the writer writes it back.
+  std::optional<Message> independent_signals;
+
+  /// Look-ups in `messages` (first match; duplicates are rejected in strict mode).
   [[nodiscard]] const Message* find_message(std::string_view name) const noexcept;
   [[nodiscard]] const Message* find_message(std::uint32_t id, bool extended) const noexcept;
   friend bool operator==(const Database&, const Database&) = default;
 };
+
+/// The DBC id as written in a file: `id`, plus bit 31 for extended frames.
+[[nodiscard]] constexpr std::uint32_t dbc_id(const Message& message) noexcept {
+  return message.id | (message.extended ? 0x80000000u : 0u);
+}
+
+/// True when two models hold the same content, ignoring `location` fields (operator== compares
+/// them too; a parse → write → parse round trip moves definitions to other lines).
+[[nodiscard]] bool same_content(const Database& a, const Database& b);
+
+/// Sets every `location` in the model to {0, 0}.
+void clear_locations(Database& database) noexcept;
 
 }  // namespace agw::protocol::dbc
