@@ -1,0 +1,400 @@
+// gateway/loop/event_loop.cpp — see event_loop.hpp for the contract.
+#include "gateway/loop/event_loop.hpp"
+
+#include <sys/eventfd.h>
+#include <sys/signalfd.h>
+#include <sys/timerfd.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <climits>
+#include <ctime>
+
+namespace agw::gateway::loop {
+namespace {
+
+std::error_code last_errno() noexcept {
+  return {errno, std::system_category()};
+}
+
+timespec to_timespec(Duration d) noexcept {
+  const auto ns = d.count();
+  return timespec{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+}
+
+void close_fd(int& fd) noexcept {
+  if (fd >= 0) ::close(fd);
+  fd = -1;
+}
+
+constexpr std::uint64_t kIndexMask = 0xFFFF'FFFFu;
+
+}  // namespace
+
+EventLoop::EventLoop(std::error_code& ec) {
+  sigemptyset(&handled_);
+  sigemptyset(&saved_mask_);
+  epoll_fd_ = ::epoll_create1(EPOLL_CLOEXEC);
+  if (epoll_fd_ < 0) {
+    init_error_ = ec = last_errno();
+    return;
+  }
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) {
+    init_error_ = ec = last_errno();
+    return;
+  }
+  make_entry(Kind::wake, wake_fd_, EPOLLIN, ec);
+  if (ec) init_error_ = ec;
+}
+
+EventLoop::~EventLoop() {
+  for (auto& e : entries_) {
+    if (e.kind == Kind::timer || e.kind == Kind::signal) close_fd(e.fd);
+  }
+  close_fd(wake_fd_);
+  close_fd(epoll_fd_);
+  if (signal_mask_saved_) {
+    // The signalfd is gone; signals still pending (and unread) are delivered with their
+    // default action when the mask is restored — the process asked to terminate anyway.
+    ::pthread_sigmask(SIG_SETMASK, &saved_mask_, nullptr);
+  }
+}
+
+EntryId EventLoop::make_entry(Kind kind, int fd, std::uint32_t events, std::error_code& ec) {
+  ec.clear();
+  if (init_error_) {
+    ec = init_error_;
+    return {};
+  }
+  std::size_t index = 0;
+  if (!free_slots_.empty()) {
+    index = static_cast<std::size_t>(free_slots_.back());
+    free_slots_.pop_back();
+  } else {
+    if (entries_.size() >= kIndexMask) {
+      ec = std::make_error_code(std::errc::too_many_files_open);
+      return {};
+    }
+    entries_.emplace_back();
+    index = entries_.size() - 1;
+  }
+  Entry& e = entries_[index];
+  const EntryId id{(static_cast<std::uint64_t>(e.generation) << 32) | (index + 1)};
+  epoll_event ev{};
+  ev.events = events;
+  ev.data.u64 = id.value;
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0) {
+    ec = last_errno();
+    free_slots_.push_back(static_cast<int>(index));
+    return {};
+  }
+  e.kind = kind;
+  e.fd = fd;
+  e.zombie = false;
+  e.stats = {};
+  return id;
+}
+
+EventLoop::Entry* EventLoop::lookup(EntryId id) noexcept {
+  const std::uint64_t low = id.value & kIndexMask;
+  if (low == 0 || low > entries_.size()) return nullptr;
+  Entry& e = entries_[static_cast<std::size_t>(low - 1)];
+  if (e.kind == Kind::free || e.zombie || e.generation != (id.value >> 32)) return nullptr;
+  return &e;
+}
+
+const EventLoop::Entry* EventLoop::lookup(EntryId id) const noexcept {
+  return const_cast<EventLoop*>(this)->lookup(id);  // NOLINT: same lookup, read-only use
+}
+
+EntryId EventLoop::add_fd(int fd, std::uint32_t events, FdCallback callback, std::error_code& ec) {
+  if (fd < 0 || !callback) {
+    ec = std::make_error_code(std::errc::invalid_argument);
+    return {};
+  }
+  const EntryId id = make_entry(Kind::fd, fd, events, ec);
+  if (!ec) lookup(id)->on_fd = std::move(callback);
+  return id;
+}
+
+std::error_code EventLoop::modify_fd(EntryId id, std::uint32_t events) {
+  Entry* e = lookup(id);
+  if (e == nullptr || e->kind != Kind::fd) return std::make_error_code(std::errc::invalid_argument);
+  epoll_event ev{};
+  ev.events = events;
+  ev.data.u64 = id.value;
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, e->fd, &ev) != 0) return last_errno();
+  return {};
+}
+
+EntryId EventLoop::add_timer(TimerCallback callback, std::error_code& ec) {
+  if (!callback) {
+    ec = std::make_error_code(std::errc::invalid_argument);
+    return {};
+  }
+  const int fd = ::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+  if (fd < 0) {
+    ec = last_errno();
+    return {};
+  }
+  const EntryId id = make_entry(Kind::timer, fd, EPOLLIN, ec);
+  if (ec) {
+    ::close(fd);
+    return {};
+  }
+  lookup(id)->on_timer = std::move(callback);
+  return id;
+}
+
+EntryId EventLoop::add_periodic(Duration period, TimerCallback callback, std::error_code& ec) {
+  if (period <= Duration::zero()) {
+    ec = std::make_error_code(std::errc::invalid_argument);
+    return {};
+  }
+  const EntryId id = add_timer(std::move(callback), ec);
+  if (ec) return {};
+  ec = arm_periodic(id, TimePoint{Clock::now()} + period, period);
+  if (ec) {
+    remove(id);
+    return {};
+  }
+  return id;
+}
+
+EntryId EventLoop::add_oneshot(Duration delay, TimerCallback callback, std::error_code& ec) {
+  const EntryId id = add_timer(std::move(callback), ec);
+  if (ec) return {};
+  ec = arm_after(id, delay);
+  if (ec) {
+    remove(id);
+    return {};
+  }
+  return id;
+}
+
+std::error_code EventLoop::arm_periodic(EntryId timer, TimePoint first, Duration period) {
+  Entry* e = lookup(timer);
+  if (e == nullptr || e->kind != Kind::timer || period <= Duration::zero()) {
+    return std::make_error_code(std::errc::invalid_argument);
+  }
+  // it_value == 0 would disarm; any real deadline is after boot, so clamp to 1 ns.
+  const Duration since_boot = std::max(first.time_since_epoch(), Duration{1});
+  const itimerspec spec{to_timespec(period), to_timespec(since_boot)};
+  if (::timerfd_settime(e->fd, TFD_TIMER_ABSTIME, &spec, nullptr) != 0) return last_errno();
+  return {};
+}
+
+std::error_code EventLoop::arm_at(EntryId timer, TimePoint deadline) {
+  Entry* e = lookup(timer);
+  if (e == nullptr || e->kind != Kind::timer) {
+    return std::make_error_code(std::errc::invalid_argument);
+  }
+  const Duration since_boot = std::max(deadline.time_since_epoch(), Duration{1});
+  const itimerspec spec{timespec{0, 0}, to_timespec(since_boot)};
+  if (::timerfd_settime(e->fd, TFD_TIMER_ABSTIME, &spec, nullptr) != 0) return last_errno();
+  return {};
+}
+
+std::error_code EventLoop::arm_after(EntryId timer, Duration delay) {
+  Entry* e = lookup(timer);
+  if (e == nullptr || e->kind != Kind::timer) {
+    return std::make_error_code(std::errc::invalid_argument);
+  }
+  const itimerspec spec{timespec{0, 0}, to_timespec(std::max(delay, Duration{1}))};
+  if (::timerfd_settime(e->fd, 0, &spec, nullptr) != 0) return last_errno();
+  return {};
+}
+
+std::error_code EventLoop::disarm(EntryId timer) {
+  Entry* e = lookup(timer);
+  if (e == nullptr || e->kind != Kind::timer) {
+    return std::make_error_code(std::errc::invalid_argument);
+  }
+  const itimerspec spec{};
+  if (::timerfd_settime(e->fd, 0, &spec, nullptr) != 0) return last_errno();
+  return {};
+}
+
+TimerStats EventLoop::timer_stats(EntryId timer) const noexcept {
+  const Entry* e = lookup(timer);
+  if (e == nullptr || e->kind != Kind::timer) return {};
+  return e->stats;
+}
+
+std::error_code EventLoop::handle_signals(std::initializer_list<int> signals,
+                                          SignalCallback callback) {
+  if (init_error_) return init_error_;
+  if (!callback) return std::make_error_code(std::errc::invalid_argument);
+  sigset_t added;
+  sigemptyset(&added);
+  for (const int s : signals) {
+    if (s <= 0 || s >= static_cast<int>(signal_callbacks_.size()) || s == SIGKILL || s == SIGSTOP) {
+      return std::make_error_code(std::errc::invalid_argument);
+    }
+    sigaddset(&added, s);
+  }
+  if (const int rc =
+          ::pthread_sigmask(SIG_BLOCK, &added, signal_mask_saved_ ? nullptr : &saved_mask_);
+      rc != 0) {
+    return {rc, std::system_category()};
+  }
+  signal_mask_saved_ = true;
+  for (const int s : signals)
+    sigaddset(&handled_, s);
+
+  if (Entry* e = lookup(signal_entry_); e != nullptr) {
+    if (::signalfd(e->fd, &handled_, 0) < 0) return last_errno();
+  } else {
+    const int fd = ::signalfd(-1, &handled_, SFD_NONBLOCK | SFD_CLOEXEC);
+    if (fd < 0) return last_errno();
+    std::error_code ec;
+    signal_entry_ = make_entry(Kind::signal, fd, EPOLLIN, ec);
+    if (ec) {
+      ::close(fd);
+      return ec;
+    }
+  }
+  for (const int s : signals)
+    signal_callbacks_[static_cast<std::size_t>(s)] = callback;
+  return {};
+}
+
+std::error_code EventLoop::stop_on_signals() {
+  return handle_signals({SIGTERM, SIGINT}, [this](int) { stop(); });
+}
+
+std::error_code EventLoop::remove(EntryId id) {
+  Entry* e = lookup(id);
+  if (e == nullptr || e->kind == Kind::wake) {
+    return std::make_error_code(std::errc::invalid_argument);
+  }
+  std::error_code result;
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, e->fd, nullptr) != 0) {
+    // A watched fd closed by its owner before remove() has already left the epoll set.
+    if (errno != EBADF && errno != ENOENT) result = last_errno();
+  }
+  if (e->kind == Kind::timer || e->kind == Kind::signal) close_fd(e->fd);
+  if (id == signal_entry_) signal_entry_ = {};
+  ++e->generation;  // events already queued for this id are now stale
+  if (e->generation == 0) e->generation = 1;
+  if (dispatching_) {
+    e->zombie = true;  // its callback may be running: free it after the batch
+  } else {
+    e->kind = Kind::free;
+    e->on_fd = nullptr;
+    e->on_timer = nullptr;
+    free_slots_.push_back(static_cast<int>((id.value & kIndexMask) - 1));
+  }
+  return result;
+}
+
+void EventLoop::release_zombies() noexcept {
+  for (std::size_t i = 0; i < entries_.size(); ++i) {
+    Entry& e = entries_[i];
+    if (!e.zombie) continue;
+    e.zombie = false;
+    e.kind = Kind::free;
+    e.on_fd = nullptr;
+    e.on_timer = nullptr;
+    free_slots_.push_back(static_cast<int>(i));
+  }
+}
+
+std::error_code EventLoop::run() {
+  if (init_error_) return init_error_;
+  while (!stop_requested()) {
+    if (auto ec = run_once(Duration{-1}); ec) return ec;
+  }
+  return {};
+}
+
+std::error_code EventLoop::run_once(Duration timeout) {
+  if (init_error_) return init_error_;
+  int timeout_ms = -1;
+  if (timeout >= Duration::zero()) {
+    // Round up so that a short timeout does not become a busy poll.
+    const auto ms = (timeout.count() + 999'999) / 1'000'000;
+    timeout_ms = static_cast<int>(std::min<std::int64_t>(ms, INT_MAX));
+  }
+  const int n = ::epoll_wait(epoll_fd_, events_.data(), kMaxEventsPerWakeup, timeout_ms);
+  if (n < 0) {
+    if (errno == EINTR) return {};
+    ++counters_.wait_errors;
+    return last_errno();
+  }
+  if (n == 0) return {};
+  ++counters_.wakeups;
+  dispatching_ = true;
+  for (int i = 0; i < n && !stop_requested(); ++i)
+    dispatch(events_[static_cast<std::size_t>(i)]);
+  dispatching_ = false;
+  release_zombies();
+  return {};
+}
+
+void EventLoop::dispatch(const epoll_event& ev) noexcept {
+  Entry* e = lookup(EntryId{ev.data.u64});
+  if (e == nullptr) {
+    ++counters_.stale_events;
+    return;
+  }
+  switch (e->kind) {
+    case Kind::fd:
+      ++counters_.fd_events;
+      e->on_fd(ev.events);
+      break;
+    case Kind::timer: {
+      std::uint64_t expirations = 0;
+      // EAGAIN: re-armed or disarmed after epoll reported it; nothing is due.
+      if (::read(e->fd, &expirations, sizeof expirations) != sizeof expirations) break;
+      if (expirations == 0) break;
+      ++e->stats.callbacks;
+      e->stats.expirations += expirations;
+      e->stats.missed += expirations - 1;
+      ++counters_.timer_callbacks;
+      counters_.missed_ticks += expirations - 1;
+      e->on_timer(expirations);
+      break;
+    }
+    case Kind::signal:
+      dispatch_signals(*e);
+      break;
+    case Kind::wake: {
+      std::uint64_t value = 0;
+      [[maybe_unused]] const auto r = ::read(wake_fd_, &value, sizeof value);
+      break;
+    }
+    case Kind::free:
+      break;
+  }
+}
+
+void EventLoop::dispatch_signals(Entry& e) noexcept {
+  signalfd_siginfo info{};
+  while (::read(e.fd, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
+    const int signo = static_cast<int>(info.ssi_signo);
+    ++counters_.signals;
+    last_signal_ = signo;
+    if (signo > 0 && signo < static_cast<int>(signal_callbacks_.size())) {
+      const SignalCallback& cb = signal_callbacks_[static_cast<std::size_t>(signo)];
+      if (cb) cb(signo);
+    }
+    if (e.zombie || e.fd < 0) break;  // removed by the callback
+  }
+}
+
+void EventLoop::stop() noexcept {
+  stop_.store(true, std::memory_order_release);
+  if (wake_fd_ >= 0) {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] const auto r = ::write(wake_fd_, &one, sizeof one);
+  }
+}
+
+void EventLoop::reset_stop() noexcept {
+  stop_.store(false, std::memory_order_release);
+}
+
+}  // namespace agw::gateway::loop

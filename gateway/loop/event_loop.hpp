@@ -1,0 +1,170 @@
+// gateway/loop/event_loop.hpp — the gateway's single-threaded event loop: epoll for descriptor
+// readiness, one timerfd per timer (CLOCK_MONOTONIC, absolute deadlines), one signalfd.
+//
+// Contract:
+//  - Everything is registered at start-up: add_*() allocates (a slot, the callback); events,
+//    timer ticks and signals in steady state do not allocate, lock or throw.
+//  - Callbacks run on the thread that calls run(), one at a time, in the order epoll reports the
+//    events of one wake-up. A callback may add, re-arm or remove anything, including itself; an
+//    event for an entry removed earlier in the same wake-up is discarded, never delivered.
+//  - Periodic timers keep an absolute grid (deadline_k = first + k·period, kept by the kernel):
+//    a late wake-up is reported once with the number of expirations since the last callback
+//    (≥ 1); the extra ones are added to TimerStats::missed — ticks are counted, never bunched
+//    into a burst of callbacks and never silently lost.
+//  - Signals are delivered through signalfd: handle_signals() blocks them in the calling thread
+//    (block them before other threads exist, so those inherit the mask); the old mask is restored
+//    when the loop is destroyed. stop_on_signals() makes SIGTERM/SIGINT end run() at once.
+//  - stop() may be called from any thread and from a signal handler; run() returns after the
+//    callback that is running (if any) finishes.
+//  - I/O errors are values: functions return std::error_code, or take `std::error_code& ec`
+//    when they also return a value (lely-core style).
+#pragma once
+
+#include <signal.h>
+#include <sys/epoll.h>
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <initializer_list>
+#include <system_error>
+#include <vector>
+
+namespace agw::gateway::loop {
+
+/// Identifies a registration; 0 is never a valid id. Stale ids (after remove) are rejected.
+struct EntryId {
+  std::uint64_t value = 0;
+  [[nodiscard]] explicit operator bool() const noexcept { return value != 0; }
+  friend bool operator==(EntryId, EntryId) = default;
+};
+
+using Clock = std::chrono::steady_clock;  // CLOCK_MONOTONIC on Linux
+using Duration = std::chrono::nanoseconds;
+using TimePoint = std::chrono::time_point<Clock, Duration>;
+
+/// Called with the epoll event bits (EPOLLIN, EPOLLOUT, EPOLLERR, EPOLLHUP, …).
+using FdCallback = std::function<void(std::uint32_t events)>;
+/// Called with the number of expirations since the previous call (≥ 1).
+using TimerCallback = std::function<void(std::uint64_t expirations)>;
+/// Called once per delivered signal.
+using SignalCallback = std::function<void(int signo)>;
+
+struct TimerStats {
+  std::uint64_t callbacks = 0;    ///< times the callback ran
+  std::uint64_t expirations = 0;  ///< deadlines passed (callbacks + missed)
+  std::uint64_t missed = 0;       ///< deadlines passed without their own callback (late wake-up)
+};
+
+/// Monotonic counters of the loop (never reset).
+struct LoopCounters {
+  std::uint64_t wakeups = 0;          ///< epoll_wait returns with ≥ 1 event
+  std::uint64_t fd_events = 0;        ///< descriptor callbacks run
+  std::uint64_t timer_callbacks = 0;  ///< timer callbacks run
+  std::uint64_t missed_ticks = 0;     ///< sum of TimerStats::missed over all timers
+  std::uint64_t signals = 0;          ///< signals delivered
+  std::uint64_t stale_events = 0;     ///< events discarded (entry removed in the same wake-up)
+  std::uint64_t wait_errors = 0;      ///< epoll_wait failures other than EINTR
+};
+
+class EventLoop {
+ public:
+  /// Creates the epoll instance and the stop eventfd. On failure `ec` is set and the loop is
+  /// unusable (every call returns the error).
+  explicit EventLoop(std::error_code& ec);
+  ~EventLoop();
+  EventLoop(const EventLoop&) = delete;
+  EventLoop& operator=(const EventLoop&) = delete;
+
+  // ---- descriptors ---------------------------------------------------------------------------
+  /// Watches `fd` (not owned) for `events` (EPOLLIN, EPOLLOUT, …; level-triggered unless
+  /// EPOLLET is given). EPOLLERR/EPOLLHUP are always reported.
+  EntryId add_fd(int fd, std::uint32_t events, FdCallback callback, std::error_code& ec);
+  std::error_code modify_fd(EntryId id, std::uint32_t events);
+
+  // ---- timers --------------------------------------------------------------------------------
+  /// A disarmed timer; arm it with arm_periodic / arm_at / arm_after.
+  EntryId add_timer(TimerCallback callback, std::error_code& ec);
+  /// Periodic timer with its first deadline one period from now.
+  EntryId add_periodic(Duration period, TimerCallback callback, std::error_code& ec);
+  /// One-shot timer firing once after `delay`; it stays registered (re-arm it with arm_after).
+  EntryId add_oneshot(Duration delay, TimerCallback callback, std::error_code& ec);
+
+  /// Deadlines first, first + period, … (absolute, CLOCK_MONOTONIC). period > 0.
+  std::error_code arm_periodic(EntryId timer, TimePoint first, Duration period);
+  std::error_code arm_at(EntryId timer, TimePoint deadline);  ///< one shot, absolute
+  std::error_code arm_after(EntryId timer, Duration delay);   ///< one shot, relative (> 0)
+  std::error_code disarm(EntryId timer);
+  /// Statistics of a timer; zeros for an unknown id.
+  [[nodiscard]] TimerStats timer_stats(EntryId timer) const noexcept;
+
+  // ---- signals -------------------------------------------------------------------------------
+  /// Blocks `signals` in the calling thread and delivers them to `callback` through a signalfd.
+  /// May be called again to add signals (each signal has one callback; the last one wins).
+  std::error_code handle_signals(std::initializer_list<int> signals, SignalCallback callback);
+  /// handle_signals({SIGTERM, SIGINT}, stop), remembering the signal in last_signal().
+  std::error_code stop_on_signals();
+  /// The last signal delivered (0 if none).
+  [[nodiscard]] int last_signal() const noexcept { return last_signal_; }
+
+  /// Unregisters a descriptor or a timer (the timer's timerfd is closed). Safe from callbacks.
+  std::error_code remove(EntryId id);
+
+  // ---- running -------------------------------------------------------------------------------
+  /// Dispatches events until stop(). Returns the error that made it give up (epoll failure),
+  /// or {} after stop(). A pending stop() from before run() makes it return at once.
+  std::error_code run();
+  /// Waits at most `timeout` (negative: forever) and dispatches one batch of events.
+  /// Returns {} also when nothing happened.
+  std::error_code run_once(Duration timeout);
+  /// Makes run() return; async-signal-safe and thread-safe.
+  void stop() noexcept;
+  /// Clears a previous stop() so that run() can be called again.
+  void reset_stop() noexcept;
+  [[nodiscard]] bool stop_requested() const noexcept {
+    return stop_.load(std::memory_order_acquire);
+  }
+
+  [[nodiscard]] LoopCounters counters() const noexcept { return counters_; }
+
+ private:
+  enum class Kind : std::uint8_t { free, fd, timer, signal, wake };
+  struct Entry {
+    Kind kind = Kind::free;
+    bool zombie = false;  // removed during the current dispatch; reused after it
+    int fd = -1;          // watched fd (not owned) or owned timerfd/signalfd/eventfd
+    std::uint32_t generation = 1;
+    FdCallback on_fd;
+    TimerCallback on_timer;
+    TimerStats stats;
+  };
+
+  EntryId make_entry(Kind kind, int fd, std::uint32_t events, std::error_code& ec);
+  Entry* lookup(EntryId id) noexcept;
+  [[nodiscard]] const Entry* lookup(EntryId id) const noexcept;
+  void dispatch(const epoll_event& ev) noexcept;
+  void dispatch_signals(Entry& e) noexcept;
+  void release_zombies() noexcept;
+
+  int epoll_fd_ = -1;
+  std::error_code init_error_;
+  std::deque<Entry> entries_;    // index = low 32 bits of EntryId - 1; deque: stable references
+  std::vector<int> free_slots_;  // reusable indices
+  bool dispatching_ = false;
+  std::atomic<bool> stop_{false};
+  int wake_fd_ = -1;  // eventfd written by stop()
+  EntryId signal_entry_;
+  std::array<SignalCallback, 65> signal_callbacks_{};  // by signal number (1..64)
+  bool signal_mask_saved_ = false;
+  sigset_t saved_mask_{};  // the thread's mask before the first handle_signals()
+  sigset_t handled_{};     // signals routed to the signalfd
+  int last_signal_ = 0;
+  LoopCounters counters_;
+  static constexpr int kMaxEventsPerWakeup = 32;
+  std::array<epoll_event, kMaxEventsPerWakeup> events_{};
+};
+
+}  // namespace agw::gateway::loop

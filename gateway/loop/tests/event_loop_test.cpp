@@ -1,0 +1,469 @@
+// Black-box tests of EventLoop: descriptor readiness, timers (periodic grid, missed ticks,
+// one-shot, re-arm), removal during dispatch, signals, stop(), errors, and no allocation while
+// dispatching. Counts and ordering only — no assertion on how long anything took.
+#include "gateway/loop/event_loop.hpp"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+#include <thread>
+#include <vector>
+
+// ---- counting allocator (whole test binary) -------------------------------------------------
+namespace {
+std::atomic<std::uint64_t> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace agw::gateway::loop {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Pipe {
+  int r = -1, w = -1;
+  Pipe() {
+    int fds[2];
+    if (::pipe2(fds, O_NONBLOCK | O_CLOEXEC) == 0) {
+      r = fds[0];
+      w = fds[1];
+    }
+  }
+  ~Pipe() {
+    if (r >= 0) ::close(r);
+    if (w >= 0) ::close(w);
+  }
+  void put() const { ASSERT_EQ(::write(w, "x", 1), 1); }
+  void drain() const {
+    char buf[64];
+    while (::read(r, buf, sizeof buf) > 0) {
+    }
+  }
+};
+
+bool is_blocked(int signo) {
+  sigset_t cur;
+  pthread_sigmask(SIG_BLOCK, nullptr, &cur);
+  return sigismember(&cur, signo) == 1;
+}
+
+TEST(EventLoop, ReportsReadableDescriptorWithItsEvents) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  ASSERT_FALSE(ec) << ec.message();
+  Pipe p;
+  std::vector<std::uint32_t> seen;
+  seen.reserve(8);
+  const EntryId id = loop.add_fd(
+      p.r, EPOLLIN,
+      [&](std::uint32_t ev) {
+        seen.push_back(ev);
+        p.drain();
+      },
+      ec);
+  ASSERT_FALSE(ec) << ec.message();
+  ASSERT_TRUE(id);
+
+  ASSERT_FALSE(loop.run_once(0ms));
+  EXPECT_TRUE(seen.empty()) << "nothing written yet, nothing must be reported";
+
+  p.put();
+  ASSERT_FALSE(loop.run_once(1s));
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_TRUE(seen[0] & EPOLLIN);
+
+  ASSERT_FALSE(loop.run_once(0ms));
+  EXPECT_EQ(seen.size(), 1u) << "drained, level-triggered: no second report";
+  EXPECT_EQ(loop.counters().fd_events, 1u);
+}
+
+TEST(EventLoop, ReportsHangupOfTheWriter) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  ASSERT_FALSE(ec);
+  Pipe p;
+  std::uint32_t got = 0;
+  const EntryId id = loop.add_fd(
+      p.r, EPOLLIN,
+      [&](std::uint32_t ev) {
+        got = ev;
+        loop.stop();
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  ::close(p.w);
+  p.w = -1;
+  ASSERT_FALSE(loop.run());
+  EXPECT_TRUE(got & EPOLLHUP);
+  EXPECT_FALSE(loop.remove(id));
+}
+
+TEST(EventLoop, ModifyFdSwitchesToWritable) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  Pipe p;
+  int writable = 0;
+  const EntryId id = loop.add_fd(
+      p.w, 0,
+      [&](std::uint32_t ev) {
+        if (ev & EPOLLOUT) ++writable;
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run_once(0ms));
+  EXPECT_EQ(writable, 0) << "no events requested";
+  ASSERT_FALSE(loop.modify_fd(id, EPOLLOUT));
+  ASSERT_FALSE(loop.run_once(1s));
+  EXPECT_EQ(writable, 1);
+}
+
+TEST(EventLoop, PeriodicTimerCountsEveryExpiration) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  std::uint64_t calls = 0, expirations = 0;
+  const EntryId t = loop.add_periodic(
+      1ms,
+      [&](std::uint64_t n) {
+        ++calls;
+        expirations += n;
+        if (calls == 5) loop.stop();
+      },
+      ec);
+  ASSERT_FALSE(ec) << ec.message();
+  ASSERT_FALSE(loop.run());
+  const TimerStats s = loop.timer_stats(t);
+  EXPECT_EQ(calls, 5u);
+  EXPECT_EQ(s.callbacks, 5u);
+  EXPECT_EQ(s.expirations, expirations);
+  EXPECT_GE(s.expirations, 5u);
+  EXPECT_EQ(s.missed, s.expirations - s.callbacks);
+  EXPECT_EQ(loop.counters().missed_ticks, s.missed);
+}
+
+TEST(EventLoop, LateWakeupIsOneCallbackWithTheMissedTicksCounted) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  std::vector<std::uint64_t> calls;
+  calls.reserve(4);
+  const EntryId t = loop.add_periodic(
+      1ms, [&](std::uint64_t n) { calls.push_back(n); }, ec);
+  ASSERT_FALSE(ec);
+  // The loop does not run for ≥ 20 ms: at least 19 deadlines (1 ms apart, first at +1 ms) pass.
+  std::this_thread::sleep_for(20ms);
+  ASSERT_FALSE(loop.run_once(0ms));
+  ASSERT_EQ(calls.size(), 1u) << "missed ticks must not be replayed as a burst of callbacks";
+  EXPECT_GE(calls[0], 19u);
+  const TimerStats s = loop.timer_stats(t);
+  EXPECT_EQ(s.callbacks, 1u);
+  EXPECT_EQ(s.expirations, calls[0]);
+  EXPECT_EQ(s.missed, calls[0] - 1);
+}
+
+TEST(EventLoop, PeriodicDeadlinesAreAbsolute) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  std::uint64_t first_call = 0;
+  const EntryId t = loop.add_timer(
+      [&](std::uint64_t n) {
+        if (first_call == 0) first_call = n;
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  // A grid that started 10 periods ago has 11 deadlines (t0, t0+1ms, … t0+10ms) behind it: the
+  // first callback reports all of them — the grid is anchored at `first`, not at arming time.
+  ASSERT_FALSE(loop.arm_periodic(t, TimePoint{Clock::now()} - 10ms, 1ms));
+  ASSERT_FALSE(loop.run_once(1s));
+  EXPECT_GE(first_call, 11u);
+}
+
+TEST(EventLoop, OneShotFiresOnceAndBeforeALaterOne) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  std::vector<char> order;
+  order.reserve(4);
+  const EntryId a = loop.add_oneshot(
+      1ms, [&](std::uint64_t) { order.push_back('a'); }, ec);
+  ASSERT_FALSE(ec);
+  const EntryId b = loop.add_oneshot(
+      50ms,
+      [&](std::uint64_t) {
+        order.push_back('b');
+        loop.stop();
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run());
+  ASSERT_EQ(order.size(), 2u);
+  EXPECT_EQ(order[0], 'a');
+  EXPECT_EQ(order[1], 'b');
+  EXPECT_EQ(loop.timer_stats(a).callbacks, 1u);
+  EXPECT_EQ(loop.timer_stats(b).callbacks, 1u);
+}
+
+TEST(EventLoop, OneShotCanBeReArmedFromItsCallback) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  int calls = 0;
+  EntryId t;
+  t = loop.add_oneshot(
+      1ms,
+      [&](std::uint64_t) {
+        if (++calls == 3) {
+          loop.stop();
+        } else {
+          (void)loop.arm_after(t, 1ms);
+        }
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run());
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(loop.timer_stats(t).missed, 0u);
+}
+
+TEST(EventLoop, DisarmedTimerDoesNotFire) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  int fired = 0;
+  const EntryId t = loop.add_oneshot(
+      1ms, [&](std::uint64_t) { ++fired; }, ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.disarm(t));
+  const EntryId end = loop.add_oneshot(
+      20ms, [&](std::uint64_t) { loop.stop(); }, ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run());
+  EXPECT_EQ(fired, 0);
+  EXPECT_EQ(loop.timer_stats(end).callbacks, 1u);
+}
+
+TEST(EventLoop, EventOfAnEntryRemovedInTheSameWakeupIsDiscarded) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  Pipe p1, p2;
+  p1.put();
+  p2.put();  // both ready before the wait: one wake-up reports both
+  int calls = 0;
+  EntryId id1, id2;
+  id1 = loop.add_fd(
+      p1.r, EPOLLIN,
+      [&](std::uint32_t) {
+        ++calls;
+        (void)loop.remove(id2);
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  id2 = loop.add_fd(
+      p2.r, EPOLLIN,
+      [&](std::uint32_t) {
+        ++calls;
+        (void)loop.remove(id1);
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run_once(1s));
+  EXPECT_EQ(calls, 1) << "whichever ran first removed the other";
+  EXPECT_EQ(loop.counters().stale_events, 1u);
+  ASSERT_FALSE(loop.run_once(0ms));
+  EXPECT_EQ(calls, 2) << "the survivor is still registered and still readable";
+}
+
+TEST(EventLoop, CallbackMayRemoveItselfAndSlotsAreReused) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  Pipe p;
+  p.put();
+  int calls = 0;
+  EntryId self;
+  self = loop.add_fd(
+      p.r, EPOLLIN,
+      [&](std::uint32_t) {
+        ++calls;
+        EXPECT_FALSE(loop.remove(self));
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run_once(1s));
+  ASSERT_FALSE(loop.run_once(0ms));
+  EXPECT_EQ(calls, 1) << "still readable, but removed";
+  EXPECT_TRUE(loop.remove(self)) << "a removed id is stale";
+  const EntryId again = loop.add_fd(
+      p.r, EPOLLIN, [&](std::uint32_t) { ++calls; }, ec);
+  ASSERT_FALSE(ec);
+  EXPECT_NE(again, self) << "reused slot, new generation";
+  ASSERT_FALSE(loop.run_once(1s));
+  EXPECT_EQ(calls, 2);
+}
+
+TEST(EventLoop, StopOnSigtermEndsRunAndRestoresTheMask) {
+  ASSERT_FALSE(is_blocked(SIGTERM));
+  {
+    std::error_code ec;
+    EventLoop loop(ec);
+    ASSERT_FALSE(loop.stop_on_signals());
+    EXPECT_TRUE(is_blocked(SIGTERM));
+    EXPECT_TRUE(is_blocked(SIGINT));
+    // Another thread (created after blocking, so it inherits the mask) sends the signal to the
+    // process while run() waits with nothing else registered.
+    std::thread killer([] {
+      std::this_thread::sleep_for(10ms);
+      ::kill(::getpid(), SIGTERM);
+    });
+    const std::error_code run_ec = loop.run();
+    killer.join();
+    EXPECT_FALSE(run_ec);
+    EXPECT_EQ(loop.last_signal(), SIGTERM);
+    EXPECT_EQ(loop.counters().signals, 1u);
+  }
+  EXPECT_FALSE(is_blocked(SIGTERM)) << "the old mask is restored with the loop";
+}
+
+TEST(EventLoop, SigintAlsoStops) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  ASSERT_FALSE(loop.stop_on_signals());
+  ASSERT_EQ(::raise(SIGINT), 0);
+  ASSERT_FALSE(loop.run());
+  EXPECT_EQ(loop.last_signal(), SIGINT);
+}
+
+TEST(EventLoop, CustomSignalCallbackSeesEverySignal) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  std::vector<int> got;
+  got.reserve(4);
+  ASSERT_FALSE(loop.handle_signals({SIGUSR1, SIGUSR2}, [&](int s) { got.push_back(s); }));
+  ASSERT_EQ(::raise(SIGUSR1), 0);
+  ASSERT_FALSE(loop.run_once(1s));
+  ASSERT_EQ(::raise(SIGUSR2), 0);
+  ASSERT_FALSE(loop.run_once(1s));
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0], SIGUSR1);
+  EXPECT_EQ(got[1], SIGUSR2);
+  EXPECT_FALSE(loop.stop_requested());
+}
+
+TEST(EventLoop, StopFromAnotherThreadWakesABlockedRun) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(10ms);
+    loop.stop();
+  });
+  EXPECT_FALSE(loop.run());
+  stopper.join();
+  EXPECT_TRUE(loop.stop_requested());
+}
+
+TEST(EventLoop, StopBeforeRunReturnsAtOnceAndResetAllowsAnotherRun) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  int ticks = 0;
+  loop.add_periodic(
+      1ms, [&](std::uint64_t) { ++ticks; }, ec);
+  ASSERT_FALSE(ec);
+  loop.stop();
+  ASSERT_FALSE(loop.run());
+  EXPECT_EQ(ticks, 0);
+  loop.reset_stop();
+  loop.add_oneshot(
+      5ms, [&](std::uint64_t) { loop.stop(); }, ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.run());
+  EXPECT_GE(ticks, 1);
+}
+
+TEST(EventLoop, ErrorsAreValues) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  ASSERT_FALSE(ec);
+
+  EXPECT_FALSE(loop.add_fd(
+      -1, EPOLLIN, [](std::uint32_t) {}, ec));
+  EXPECT_EQ(ec, std::errc::invalid_argument);
+
+  // A regular file cannot be watched by epoll.
+  const int file = ::open("/proc/self/stat", O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(file, 0);
+  EXPECT_FALSE(loop.add_fd(
+      file, EPOLLIN, [](std::uint32_t) {}, ec));
+  EXPECT_EQ(ec, std::errc::operation_not_permitted);
+  ::close(file);
+
+  EXPECT_FALSE(loop.add_fd(0, EPOLLIN, nullptr, ec)) << "a callback is required";
+  EXPECT_EQ(ec, std::errc::invalid_argument);
+
+  EXPECT_EQ(loop.remove(EntryId{12345}), std::errc::invalid_argument);
+  EXPECT_EQ(loop.remove(EntryId{}), std::errc::invalid_argument);
+
+  Pipe p;
+  const EntryId fd_id = loop.add_fd(
+      p.r, EPOLLIN, [](std::uint32_t) {}, ec);
+  ASSERT_FALSE(ec);
+  EXPECT_EQ(loop.arm_after(fd_id, 1ms), std::errc::invalid_argument) << "not a timer";
+  EXPECT_FALSE(loop.add_periodic(
+      0ms, [](std::uint64_t) {}, ec));
+  EXPECT_EQ(ec, std::errc::invalid_argument);
+  EXPECT_EQ(loop.handle_signals({SIGKILL}, [](int) {}), std::errc::invalid_argument);
+  EXPECT_EQ(loop.timer_stats(fd_id).callbacks, 0u);
+}
+
+TEST(EventLoop, DispatchDoesNotAllocate) {
+  std::error_code ec;
+  EventLoop loop(ec);
+  Pipe p;
+  std::uint64_t fd_calls = 0, ticks = 0;
+  loop.add_fd(
+      p.r, EPOLLIN,
+      [&](std::uint32_t) {
+        ++fd_calls;
+        p.drain();
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  const EntryId t = loop.add_periodic(
+      1ms,
+      [&](std::uint64_t) {
+        ++ticks;
+        [[maybe_unused]] const auto w = ::write(p.w, "x", 1);
+        if (ticks == 50) loop.stop();
+      },
+      ec);
+  ASSERT_FALSE(ec);
+  const EntryId once = loop.add_oneshot(
+      2ms, [&](std::uint64_t) {}, ec);
+  ASSERT_FALSE(ec);
+  ASSERT_FALSE(loop.handle_signals({SIGUSR1}, [&](int) {}));
+  ASSERT_EQ(::raise(SIGUSR1), 0);
+
+  const std::uint64_t before = g_allocations.load();
+  const std::error_code run_ec = loop.run();
+  const std::uint64_t after = g_allocations.load();
+  ASSERT_FALSE(run_ec);
+  EXPECT_EQ(after - before, 0u) << "allocations while dispatching timers, fds and signals";
+  EXPECT_EQ(ticks, 50u);
+  EXPECT_GE(fd_calls, 1u);
+  EXPECT_EQ(loop.timer_stats(once).callbacks, 1u);
+  EXPECT_EQ(loop.counters().signals, 1u);
+  EXPECT_EQ(loop.timer_stats(t).callbacks, 50u);
+}
+
+}  // namespace
+}  // namespace agw::gateway::loop
