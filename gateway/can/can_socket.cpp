@@ -1,0 +1,357 @@
+// gateway/can/can_socket.cpp — see can_socket.hpp.
+#include "gateway/can/can_socket.hpp"
+
+#include <linux/can/raw.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <sys/uio.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <utility>
+#include <vector>
+
+namespace agw::gateway::can {
+namespace {
+
+std::error_code errno_code(int e) noexcept {
+  return {e, std::system_category()};
+}
+std::error_code last_errno() noexcept {
+  return errno_code(errno);
+}
+
+template <class T>
+std::error_code set_option(int fd, int level, int name, const T& value) noexcept {
+  if (::setsockopt(fd, level, name, &value, sizeof value) != 0) return last_errno();
+  return {};
+}
+
+/// Clears a pending socket error (sk_err) left from a link event that is already handled, so
+/// that the next send/recv does not report it again.
+void clear_pending_error(int fd) noexcept {
+  int err = 0;
+  socklen_t len = sizeof err;
+  ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
+}
+
+/// The ifindex the kernel has the socket bound to (0: unbound, e.g. after the device left).
+int bound_ifindex(int fd) noexcept {
+  sockaddr_can addr{};
+  socklen_t len = sizeof addr;
+  if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) return -1;
+  return addr.can_ifindex;
+}
+
+bool is_link_gone(int e) noexcept {
+  return e == ENODEV || e == ENXIO;
+}
+
+}  // namespace
+
+CanSocket CanSocket::open(std::string_view interface, const CanSocketOptions& options,
+                          std::error_code& ec) {
+  ec.clear();
+  CanSocket s;
+  if (interface.empty() || interface.size() >= IFNAMSIZ ||
+      interface.find('\0') != std::string_view::npos) {
+    ec = CanErrc::invalid_interface_name;
+    return s;
+  }
+  std::copy(interface.begin(), interface.end(), s.name_.begin());
+
+  s.fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+  if (s.fd_ < 0) {
+    ec = last_errno();
+    return s;
+  }
+  const auto fail = [&](std::error_code e) {
+    ec = e;
+    s.close();
+    return std::move(s);
+  };
+
+  const can_err_mask_t err_mask = options.error_mask & CAN_ERR_MASK;
+  if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, err_mask); e) return fail(e);
+  if (options.no_data_frames) {
+    if (::setsockopt(s.fd_, SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0) != 0) {
+      return fail(last_errno());
+    }
+  } else if (!options.filters.empty()) {
+    std::vector<can_filter> k;  // start-up only
+    k.reserve(options.filters.size());
+    for (const CanFilter& f : options.filters)
+      k.push_back(to_kernel(f));
+    if (::setsockopt(s.fd_, SOL_CAN_RAW, CAN_RAW_FILTER, k.data(),
+                     static_cast<socklen_t>(k.size() * sizeof(can_filter))) != 0) {
+      return fail(last_errno());
+    }
+  }
+  if (options.fd_frames) {
+    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, 1); e) return fail(e);
+    s.fd_enabled_ = true;
+  }
+  if (!options.loopback) {
+    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_LOOPBACK, 0); e) return fail(e);
+  }
+  if (options.receive_own) {
+    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, 1); e) return fail(e);
+  }
+  if (options.send_buffer > 0) {
+    if (auto e = set_option(s.fd_, SOL_SOCKET, SO_SNDBUF, options.send_buffer); e) {
+      return fail(e);
+    }
+  }
+  if (options.receive_buffer > 0) {
+    if (auto e = set_option(s.fd_, SOL_SOCKET, SO_RCVBUF, options.receive_buffer); e) {
+      return fail(e);
+    }
+  }
+  if (auto e = set_option(s.fd_, SOL_SOCKET, SO_RXQ_OVFL, 1); e) return fail(e);
+  if (options.timestamps) {
+    if (auto e = set_option(s.fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1); e) return fail(e);
+    s.timestamps_ = true;
+  }
+
+  s.link_ = LinkState::absent;
+  if (auto e = s.refresh_link(); e) return fail(e);
+  if (s.link_ == LinkState::absent && !options.allow_absent) {
+    return fail(errno_code(ENODEV));
+  }
+  s.counters_ = {};  // open() is not a transition
+  return s;
+}
+
+CanSocket::~CanSocket() {
+  close();
+}
+
+void CanSocket::close() noexcept {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  ifindex_ = 0;
+  link_ = LinkState::closed;
+}
+
+CanSocket::CanSocket(CanSocket&& other) noexcept
+    : fd_(std::exchange(other.fd_, -1)),
+      ifindex_(std::exchange(other.ifindex_, 0)),
+      fd_enabled_(other.fd_enabled_),
+      timestamps_(other.timestamps_),
+      ever_bound_(other.ever_bound_),
+      tx_overflow_flag_(other.tx_overflow_flag_),
+      link_(std::exchange(other.link_, LinkState::closed)),
+      name_(other.name_),
+      last_kernel_drops_(other.last_kernel_drops_),
+      counters_(other.counters_),
+      errors_(other.errors_) {}
+
+CanSocket& CanSocket::operator=(CanSocket&& other) noexcept {
+  if (this != &other) {
+    close();
+    fd_ = std::exchange(other.fd_, -1);
+    ifindex_ = std::exchange(other.ifindex_, 0);
+    fd_enabled_ = other.fd_enabled_;
+    timestamps_ = other.timestamps_;
+    ever_bound_ = other.ever_bound_;
+    tx_overflow_flag_ = other.tx_overflow_flag_;
+    link_ = std::exchange(other.link_, LinkState::closed);
+    name_ = other.name_;
+    last_kernel_drops_ = other.last_kernel_drops_;
+    counters_ = other.counters_;
+    errors_ = other.errors_;
+  }
+  return *this;
+}
+
+const CanCounters& CanSocket::counters() const noexcept {
+  counters_.errors = errors_.counters();
+  return counters_;
+}
+
+bool CanSocket::take_tx_overflow() noexcept {
+  return std::exchange(tx_overflow_flag_, false);
+}
+
+void CanSocket::set_link(LinkState s) noexcept {
+  if (s == link_) return;
+  if (s == LinkState::down) ++counters_.link_down;
+  if (s == LinkState::absent) {
+    ++counters_.link_absent;
+    ifindex_ = 0;
+  }
+  if (s == LinkState::up) ++counters_.link_up;
+  link_ = s;
+}
+
+std::error_code CanSocket::refresh_link() noexcept {
+  if (fd_ < 0) return CanErrc::not_open;
+  ifreq ifr{};
+  std::memcpy(ifr.ifr_name, name_.data(), IFNAMSIZ);
+  if (::ioctl(fd_, SIOCGIFINDEX, &ifr) != 0) {
+    if (errno == ENODEV) {
+      set_link(LinkState::absent);
+      return {};
+    }
+    return last_errno();
+  }
+  const int index = ifr.ifr_ifindex;
+  if (::ioctl(fd_, SIOCGIFFLAGS, &ifr) != 0) {
+    if (errno == ENODEV) {  // gone between the two calls
+      set_link(LinkState::absent);
+      return {};
+    }
+    return last_errno();
+  }
+  const bool up = (ifr.ifr_flags & IFF_UP) != 0;
+
+  // The kernel's binding is the truth: after a removal it is 0 even if the new interface got
+  // the old index back.
+  if (bound_ifindex(fd_) != index) {
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = index;
+    if (::bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+      const int e = errno;
+      if (e == ENODEV) {  // gone again, or not a CAN interface
+        if (!ever_bound_) return errno_code(ENODEV);
+        set_link(LinkState::absent);
+        return {};
+      }
+      ++counters_.rebind_failures;
+      return errno_code(e);
+    }
+    if (ever_bound_) ++counters_.rebinds;
+    ever_bound_ = true;
+  }
+  ifindex_ = index;
+  // Whatever sk_err the socket still holds (ENETDOWN, ENODEV) describes a past we have just
+  // re-read; drop it so that the next send does not fail with it.
+  clear_pending_error(fd_);
+  set_link(up ? LinkState::up : LinkState::down);
+  return {};
+}
+
+bool CanSocket::on_link_event(const LinkEvent& event) noexcept {
+  if (fd_ < 0) return false;
+  const bool ours = event.resync || (ifindex_ != 0 && event.ifindex == ifindex_) ||
+                    event.name_view() == interface();
+  if (!ours) return false;
+  const LinkState before = link_;
+  if (event.removed && event.ifindex == ifindex_) set_link(LinkState::absent);
+  (void)refresh_link();
+  return link_ != before;
+}
+
+SendResult CanSocket::send(const protocol::CanFrame& frame, std::error_code& ec) noexcept {
+  ec.clear();
+  if (fd_ < 0) {
+    ec = CanErrc::not_open;
+    return SendResult::failed;
+  }
+  if (frame.fd && !fd_enabled_) {
+    ++counters_.tx_invalid;
+    ec = CanErrc::fd_not_enabled;
+    return SendResult::invalid_frame;
+  }
+  canfd_frame k;
+  const std::size_t size = to_kernel(frame, k, ec);
+  if (ec) {
+    ++counters_.tx_invalid;
+    return SendResult::invalid_frame;
+  }
+  if (link_ == LinkState::absent) {  // unbound: the kernel would say ENXIO
+    ++counters_.tx_link_down;
+    ec = errno_code(ENODEV);
+    return SendResult::link_down;
+  }
+  const ssize_t n = ::send(fd_, &k, size, MSG_DONTWAIT | MSG_NOSIGNAL);
+  if (n == static_cast<ssize_t>(size)) {
+    ++counters_.tx_frames;
+    if (link_ == LinkState::down) set_link(LinkState::up);  // it evidently is up
+    return SendResult::sent;
+  }
+  const int e = n < 0 ? errno : EMSGSIZE;
+  ec = errno_code(e);
+  if (e == ENOBUFS || e == EAGAIN || e == EWOULDBLOCK) {
+    ++counters_.tx_overflow;
+    tx_overflow_flag_ = true;
+    return SendResult::queue_full;
+  }
+  if (e == ENETDOWN) {
+    ++counters_.tx_link_down;
+    set_link(LinkState::down);
+    return SendResult::link_down;
+  }
+  if (is_link_gone(e)) {
+    ++counters_.tx_link_down;
+    set_link(LinkState::absent);
+    return SendResult::link_down;
+  }
+  ++counters_.tx_errors;
+  return SendResult::failed;
+}
+
+SendResult CanSocket::send(const protocol::CanFrame& frame) noexcept {
+  std::error_code ec;
+  return send(frame, ec);
+}
+
+void CanSocket::note_drops(std::uint32_t kernel_count) noexcept {
+  // SO_RXQ_OVFL reports the socket's cumulative drop counter (32 bits, wraps).
+  counters_.rx_overflow += static_cast<std::uint32_t>(kernel_count - last_kernel_drops_);
+  last_kernel_drops_ = kernel_count;
+}
+
+bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_code& ec) noexcept {
+  ec.clear();
+  if (fd_ < 0) {
+    ec = CanErrc::not_open;
+    return false;
+  }
+  canfd_frame k;
+  iovec iov{&k, sizeof k};
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  msg.msg_control = control_.data();
+  msg.msg_controllen = control_.size();
+  const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
+  if (n < 0) {
+    const int e = errno;
+    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return false;
+    ec = errno_code(e);
+    if (e == ENETDOWN) {
+      set_link(LinkState::down);
+    } else if (is_link_gone(e)) {
+      set_link(LinkState::absent);
+    } else {
+      ++counters_.rx_errors;
+    }
+    return false;
+  }
+  parse_control(msg, meta);
+  if (meta.has_drops) note_drops(meta.drops);
+  if ((msg.msg_flags & MSG_TRUNC) != 0) {
+    ++counters_.rx_invalid;
+    ec = CanErrc::unexpected_frame_size;
+    return false;
+  }
+  if (const auto e = from_kernel(&k, static_cast<std::size_t>(n), frame); e) {
+    ++counters_.rx_invalid;
+    ec = e;
+    return false;
+  }
+  if (timestamps_ && !meta.has_time) ++counters_.rx_no_timestamp;
+  if (frame.error) {
+    ++counters_.rx_error_frames;
+    if (const auto decoded = decode_error_frame(frame)) errors_.update(*decoded);
+  } else {
+    ++counters_.rx_frames;
+  }
+  return true;
+}
+
+}  // namespace agw::gateway::can

@@ -1,0 +1,152 @@
+// gateway/can/can_socket.hpp — the gateway's CAN_RAW socket: non-blocking send and receive of
+// CanFrames with kernel timestamps, receive filters, error frames, CAN FD, drop counting, and
+// survival of interface down/up/removal.
+//
+// Contract:
+//  - open() creates socket(PF_CAN, SOCK_RAW|SOCK_NONBLOCK|SOCK_CLOEXEC, CAN_RAW), applies the
+//    options and binds to the interface by name. Needs no privilege beyond what AF_CAN needs
+//    (none for CAN_RAW on current kernels; CAP_NET_RAW only where a security module demands it).
+//  - send() never blocks and never retries. Queue full (ENOBUFS from the qdisc, or EAGAIN with
+//    a small send_buffer) → the frame is dropped, counted in tx_overflow and the TxOverflow
+//    flag is raised until take_tx_overflow(). Policy: drop-newest. The gateway's frames are
+//    cyclic, and the next cycle carries fresher data; POLLOUT is no cure for ENOBUFS (the
+//    socket stays writable while the qdisc is full, so waiting for it would spin).
+//  - receive() returns one frame per call (error frames too, with frame.error set, after
+//    updating error_state()); call it until it returns false on every EPOLLIN/EPOLLERR.
+//  - Link loss is a state, not a failure: ENETDOWN → down (still bound: the kernel resumes
+//    delivery by itself when the interface comes up); ENODEV/ENXIO → absent (the kernel unbound
+//    the socket). refresh_link() re-reads the interface (index, IFF_UP) and re-binds to a new
+//    index; on_link_event() calls it for InterfaceMonitor events that concern this interface.
+//    The fd never changes, so the event-loop registration stays valid.
+//  - The per-frame path (send, receive) does no allocation and no locking.
+#pragma once
+
+#include <net/if.h>
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <system_error>
+
+#include "gateway/can/can_error.hpp"
+#include "gateway/can/interface_monitor.hpp"
+#include "gateway/can/socketcan_abi.hpp"
+#include "gateway/can/status.hpp"
+#include "protocol/can_frame.hpp"
+
+namespace agw::gateway::can {
+
+struct CanSocketOptions {
+  /// CAN_RAW_FILTER. Empty: the kernel default (every data frame).
+  std::span<const CanFilter> filters{};
+  /// true: no data frames at all (error frames only, if error_mask says so). Overrides filters.
+  bool no_data_frames = false;
+  /// CAN_RAW_ERR_FILTER: error classes to receive (ErrorClass bits); 0 = none.
+  std::uint32_t error_mask = kAllErrorClasses;
+  /// CAN_RAW_FD_FRAMES: send and receive CAN FD frames too.
+  bool fd_frames = false;
+  /// CAN_RAW_LOOPBACK (kernel default on): other sockets on this host (candump) see our frames.
+  bool loopback = true;
+  /// CAN_RAW_RECV_OWN_MSGS: receive our own frames (TX confirmation; tests).
+  bool receive_own = false;
+  /// SO_SNDBUF in bytes (the kernel doubles it, minimum ≈ 4.5 KiB ≈ 19 frames); 0 = default.
+  /// A small buffer turns ENOBUFS into EAGAIN (lely-core uses 0); both count as queue_full.
+  int send_buffer = 0;
+  /// SO_RCVBUF in bytes; 0 = default (≈ 200 KiB).
+  int receive_buffer = 0;
+  /// SO_TIMESTAMPNS: kernel receive timestamps in RxMetadata.
+  bool timestamps = true;
+  /// false: open() fails with ENODEV when the interface does not exist. true: open() succeeds
+  /// in LinkState::absent and binds when the interface appears.
+  bool allow_absent = false;
+};
+
+/// Monotonic counters (libcanard style; never reset while the socket lives).
+struct CanCounters {
+  std::uint64_t rx_frames = 0;        ///< data and remote frames received
+  std::uint64_t rx_error_frames = 0;  ///< error frames received (by class: errors)
+  std::uint64_t rx_overflow = 0;      ///< frames the kernel dropped for us (SO_RXQ_OVFL)
+  std::uint64_t rx_invalid = 0;       ///< frames of unexpected size/length (discarded)
+  std::uint64_t rx_errors = 0;        ///< recvmsg failures other than EAGAIN and link errors
+  std::uint64_t rx_no_timestamp = 0;  ///< frames without a timestamp although enabled
+  std::uint64_t tx_frames = 0;        ///< frames handed to the kernel
+  std::uint64_t tx_overflow = 0;      ///< dropped: TX queue full (ENOBUFS / EAGAIN)
+  std::uint64_t tx_link_down = 0;     ///< dropped: interface down or absent
+  std::uint64_t tx_invalid = 0;       ///< refused: frame not expressible
+  std::uint64_t tx_errors = 0;        ///< dropped: other send errors
+  std::uint64_t link_down = 0;        ///< transitions into LinkState::down
+  std::uint64_t link_absent = 0;      ///< transitions into LinkState::absent
+  std::uint64_t link_up = 0;          ///< transitions into LinkState::up (not counting open())
+  std::uint64_t rebinds = 0;          ///< successful binds to a new ifindex after the first bind
+  std::uint64_t rebind_failures = 0;  ///< bind() failures while re-binding
+  CanErrorCounters errors;            ///< error frames by class
+};
+
+class CanSocket {
+ public:
+  CanSocket() = default;  ///< closed
+  /// See the file comment. Errors: CanErrc::invalid_interface_name, errno from socket /
+  /// setsockopt / bind (EAFNOSUPPORT: no CAN in the kernel; ENODEV: no such CAN interface, or
+  /// not a CAN interface; ENOPROTOOPT: CAN FD unsupported).
+  static CanSocket open(std::string_view interface, const CanSocketOptions& options,
+                        std::error_code& ec);
+  ~CanSocket();
+  CanSocket(CanSocket&& other) noexcept;
+  CanSocket& operator=(CanSocket&& other) noexcept;
+  CanSocket(const CanSocket&) = delete;
+  CanSocket& operator=(const CanSocket&) = delete;
+
+  [[nodiscard]] int fd() const noexcept { return fd_; }
+  [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
+  [[nodiscard]] std::string_view interface() const noexcept { return {name_.data()}; }
+  /// The interface index bound to; 0 when absent.
+  [[nodiscard]] int ifindex() const noexcept { return ifindex_; }
+  [[nodiscard]] bool fd_frames() const noexcept { return fd_enabled_; }
+
+  [[nodiscard]] LinkState link_state() const noexcept { return link_; }
+  [[nodiscard]] CanErrorState error_state() const noexcept { return errors_.state(); }
+  /// Error-state tracker (take_worst_state() for the Diagnostics frame).
+  [[nodiscard]] CanErrorTracker& error_tracker() noexcept { return errors_; }
+  [[nodiscard]] const CanCounters& counters() const noexcept;
+
+  /// True if a frame was dropped for a full queue since the last call (Diagnostics.TxOverflow).
+  [[nodiscard]] bool take_tx_overflow() noexcept;
+
+  /// Sends one frame without blocking; `ec` tells the errno behind a non-`sent` result.
+  SendResult send(const protocol::CanFrame& frame, std::error_code& ec) noexcept;
+  SendResult send(const protocol::CanFrame& frame) noexcept;
+
+  /// Reads one frame. true: `frame` and `meta` are filled. false with !ec: nothing more to read.
+  /// false with ec: an error was consumed (ENETDOWN, ENODEV: link state updated; invalid frame
+  /// discarded; …) — call again, more frames may follow.
+  bool receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_code& ec) noexcept;
+
+  /// Re-reads the interface by name: absent → LinkState::absent; present with a different index
+  /// than the socket is bound to → bind (counted in rebinds); then up/down from IFF_UP.
+  /// Returns an error only for unexpected failures (the link state covers the rest).
+  std::error_code refresh_link() noexcept;
+  /// Feeds an InterfaceMonitor event; refreshes when it concerns this interface (by name or
+  /// index) or is a resync. Returns true if the link state changed.
+  bool on_link_event(const LinkEvent& event) noexcept;
+
+ private:
+  void set_link(LinkState s) noexcept;
+  void note_drops(std::uint32_t kernel_count) noexcept;
+  void close() noexcept;
+
+  int fd_ = -1;
+  int ifindex_ = 0;
+  bool fd_enabled_ = false;
+  bool timestamps_ = false;
+  bool ever_bound_ = false;
+  bool tx_overflow_flag_ = false;
+  LinkState link_ = LinkState::closed;
+  std::array<char, IFNAMSIZ> name_{};
+  std::uint32_t last_kernel_drops_ = 0;
+  mutable CanCounters counters_;
+  CanErrorTracker errors_;
+  alignas(8) std::array<unsigned char, kControlBufferSize> control_{};
+};
+
+}  // namespace agw::gateway::can

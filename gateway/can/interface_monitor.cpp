@@ -1,0 +1,113 @@
+// gateway/can/interface_monitor.cpp — see interface_monitor.hpp.
+#include "gateway/can/interface_monitor.hpp"
+
+#include <linux/netlink.h>
+#include <linux/rtnetlink.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <utility>
+
+#include "gateway/can/status.hpp"
+
+namespace agw::gateway::can {
+namespace {
+
+std::error_code last_errno() noexcept {
+  return {errno, std::system_category()};
+}
+
+/// Parses one RTM_NEWLINK/RTM_DELLINK message. False if malformed.
+bool parse_link(const nlmsghdr* h, LinkEvent& ev) noexcept {
+  if (h->nlmsg_len < NLMSG_LENGTH(sizeof(ifinfomsg))) return false;
+  const auto* ifi = static_cast<const ifinfomsg*>(NLMSG_DATA(h));
+  ev = LinkEvent{};
+  ev.ifindex = ifi->ifi_index;
+  ev.up = (ifi->ifi_flags & IFF_UP) != 0;
+  ev.running = (ifi->ifi_flags & IFF_RUNNING) != 0;
+  ev.removed = h->nlmsg_type == RTM_DELLINK;
+  int remaining = static_cast<int>(h->nlmsg_len - NLMSG_LENGTH(sizeof(ifinfomsg)));
+  // IFLA_RTA is a macro over a non-const pointer.
+  for (auto* a = IFLA_RTA(const_cast<ifinfomsg*>(ifi)); RTA_OK(a, remaining);
+       a = RTA_NEXT(a, remaining)) {
+    if (a->rta_type != IFLA_IFNAME) continue;
+    const auto len = std::min<std::size_t>(RTA_PAYLOAD(a), IFNAMSIZ - 1);
+    std::memcpy(ev.name.data(), RTA_DATA(a), len);
+    ev.name[len] = '\0';  // the payload normally includes the NUL already
+  }
+  return true;
+}
+
+}  // namespace
+
+InterfaceMonitor InterfaceMonitor::open(std::error_code& ec) {
+  ec.clear();
+  InterfaceMonitor m;
+  m.fd_ = ::socket(AF_NETLINK, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, NETLINK_ROUTE);
+  if (m.fd_ < 0) {
+    ec = last_errno();
+    return m;
+  }
+  sockaddr_nl addr{};
+  addr.nl_family = AF_NETLINK;
+  addr.nl_groups = RTMGRP_LINK;
+  if (::bind(m.fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    ec = last_errno();
+    ::close(m.fd_);
+    m.fd_ = -1;
+  }
+  return m;
+}
+
+InterfaceMonitor::~InterfaceMonitor() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+InterfaceMonitor::InterfaceMonitor(InterfaceMonitor&& other) noexcept
+    : fd_(std::exchange(other.fd_, -1)), counters_(other.counters_) {}
+
+InterfaceMonitor& InterfaceMonitor::operator=(InterfaceMonitor&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = std::exchange(other.fd_, -1);
+    counters_ = other.counters_;
+  }
+  return *this;
+}
+
+std::error_code InterfaceMonitor::drain(Handler handler, void* context) noexcept {
+  if (fd_ < 0) return CanErrc::not_open;
+  for (;;) {
+    const ssize_t n = ::recv(fd_, buffer_.data(), buffer_.size(), MSG_DONTWAIT);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return {};
+      if (errno == ENOBUFS) {  // the socket's queue overflowed: notifications were lost
+        ++counters_.overflows;
+        LinkEvent ev;
+        ev.resync = true;
+        handler(context, ev);
+        continue;
+      }
+      return last_errno();
+    }
+    int len = static_cast<int>(n);
+    for (auto* h = reinterpret_cast<nlmsghdr*>(buffer_.data()); NLMSG_OK(h, len);
+         h = NLMSG_NEXT(h, len)) {
+      ++counters_.messages;
+      if (h->nlmsg_type != RTM_NEWLINK && h->nlmsg_type != RTM_DELLINK) continue;
+      LinkEvent ev;
+      if (!parse_link(h, ev)) {
+        ++counters_.malformed;
+        continue;
+      }
+      ++counters_.link_events;
+      handler(context, ev);
+    }
+  }
+}
+
+}  // namespace agw::gateway::can

@@ -1,0 +1,71 @@
+// CanSocket and InterfaceMonitor behaviour that needs no CAN interface (runs on any host; the
+// socket tests on a real vcan are in can_socket_vcan_test.cpp).
+#include <gtest/gtest.h>
+
+#include "gateway/can/can_socket.hpp"
+#include "gateway/can/interface_monitor.hpp"
+
+namespace agw::gateway::can {
+namespace {
+
+TEST(CanSocketHost, RejectsBadInterfaceNames) {
+  std::error_code ec;
+  for (const std::string_view name :
+       {std::string_view{}, std::string_view{"sixteen_chars_xx"}, std::string_view{"a\0b", 3}}) {
+    CanSocket s = CanSocket::open(name, {}, ec);
+    EXPECT_EQ(ec, CanErrc::invalid_interface_name) << "name of " << name.size() << " chars";
+    EXPECT_FALSE(s.is_open());
+    EXPECT_EQ(s.link_state(), LinkState::closed);
+  }
+}
+
+TEST(CanSocketHost, MissingInterfaceIsAClearErrorNotACrash) {
+  // Without CAN in the kernel: EAFNOSUPPORT; with CAN: ENODEV (no such interface).
+  std::error_code ec;
+  CanSocket s = CanSocket::open("agwnone0", {}, ec);
+  ASSERT_TRUE(ec);
+  EXPECT_TRUE(ec == std::errc::address_family_not_supported || ec == std::errc::no_such_device)
+      << ec.message();
+  EXPECT_FALSE(s.is_open());
+  EXPECT_EQ(s.fd(), -1);
+}
+
+TEST(CanSocketHost, ClosedSocketRefusesWithNotOpen) {
+  CanSocket s;
+  std::error_code ec;
+  protocol::CanFrame f;
+  EXPECT_EQ(s.send(f, ec), SendResult::failed);
+  EXPECT_EQ(ec, CanErrc::not_open);
+  RxMetadata meta;
+  EXPECT_FALSE(s.receive(f, meta, ec));
+  EXPECT_EQ(ec, CanErrc::not_open);
+  EXPECT_EQ(s.refresh_link(), CanErrc::not_open);
+  EXPECT_FALSE(s.on_link_event(LinkEvent{}));
+  EXPECT_FALSE(s.take_tx_overflow());
+  EXPECT_EQ(s.counters().tx_frames, 0u);
+}
+
+TEST(CanSocketHost, NamesOfStatesAndErrors) {
+  EXPECT_EQ(to_string(LinkState::absent), "absent");
+  EXPECT_EQ(to_string(LinkState::up), "up");
+  EXPECT_EQ(to_string(SendResult::queue_full), "queue-full");
+  EXPECT_EQ(std::error_code(CanErrc::fd_not_enabled).category().name(), std::string("agw.can"));
+  EXPECT_NE(std::error_code(CanErrc::invalid_id).message().find("11 bits"), std::string::npos);
+}
+
+TEST(InterfaceMonitorHost, OpensWithoutPrivilegeAndDrainsNothing) {
+  std::error_code ec;
+  InterfaceMonitor m = InterfaceMonitor::open(ec);
+  ASSERT_FALSE(ec) << ec.message();
+  ASSERT_TRUE(m.is_open());
+  int events = 0;
+  auto count = [&](const LinkEvent&) { ++events; };
+  EXPECT_FALSE(m.drain(count));
+  InterfaceMonitor moved = std::move(m);
+  EXPECT_FALSE(m.is_open());
+  EXPECT_TRUE(moved.is_open());
+  EXPECT_EQ(m.drain(count), CanErrc::not_open);
+}
+
+}  // namespace
+}  // namespace agw::gateway::can
