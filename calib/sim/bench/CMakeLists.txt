@@ -1,0 +1,1 @@
+agw_add_benchmark(agw_calib_sim_bench SOURCES sim_bench.cpp LIBS agw_calib_sim)
