@@ -5,9 +5,27 @@
 add_subdirectory(sim)
 
 # ---- agw_calib: estimators and the run-time path --------------------------
-add_library(agw_calib INTERFACE)
-target_link_libraries(agw_calib INTERFACE agw_warnings)
+add_library(agw_calib STATIC
+  angle_processor.cpp
+  calibrate.cpp
+  electrical.cpp
+  ellipse_fit.cpp
+  field_angle_tracker.cpp
+  fit_error.cpp
+  harmonic_fit.cpp
+  minmax_estimator.cpp
+  multipoint_table.cpp)
+target_link_libraries(agw_calib PUBLIC agw_warnings PRIVATE Eigen3::Eigen)
+set_target_properties(agw_calib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- file formats and the angle-calib tool ---------------------------------
 add_subdirectory(io)
 add_subdirectory(tools)
+
+# ---- tests and benchmarks of agw_calib ---------------------------------------
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+  add_subdirectory(tests)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,146 @@
+#include "calib/field_angle_tracker.hpp"
+
+#include <cmath>
+
+#include "calib/fast_atan2.hpp"
+
+namespace agw::calib {
+namespace {
+
+constexpr double kRadToDeg = 57.29577951308232;
+
+// The half (0: θ = θ180, 1: θ = θ180 + 180°) from the Hall bits, each read ≥ 45° away from its
+// switching edge (datasheet pseudo-code).
+int hall_half(double half_deg, bool q0, bool q1) noexcept {
+  if (half_deg >= 45.0 && half_deg < 135.0) return q0 ? 1 : 0;  // Q0 = 1: sin θ < 0
+  if (half_deg < 45.0) return q1 ? 1 : 0;                       // near 0°: Q1 = 1 → near 180°
+  return q1 ? 0 : 1;                                            // near 180°: Q1 = 0 → near 360°
+}
+
+double wrap360(double deg) noexcept {
+  double w = deg - 360.0 * std::floor(deg / 360.0);
+  return w >= 360.0 ? 0.0 : w;
+}
+
+// Difference of two 11-bit two's-complement counter readings, in [−1024, 1023].
+std::int32_t counter_delta(std::int32_t now, std::int32_t before) noexcept {
+  std::int32_t d = (now - before) % kQuadrantCountModulus;
+  if (d < 0) d += kQuadrantCountModulus;
+  if (d >= kQuadrantCountModulus / 2) d -= kQuadrantCountModulus;
+  return d;
+}
+
+}  // namespace
+
+double half_angle_deg(const CorrectedPoint& p) noexcept {
+  double h = 0.5 * fast_atan2(p.s, p.c) * kRadToDeg;  // (−90, 90]
+  if (h < 0.0) h += 180.0;
+  if (h >= 180.0) h -= 180.0;
+  return h;
+}
+
+void FieldAngleTracker::reset() noexcept {
+  const FieldAngleTrackerConfig c = config_;
+  *this = FieldAngleTracker(c);
+}
+
+FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexcept {
+  FieldAngleStep st;
+  const bool use_counter = config_.use_quadrant_counter && s.has_quadrant_count;
+  bool count_changed = false;
+  if (use_counter) {
+    if (!has_counter_) {
+      has_counter_ = true;
+      count_unwrapped_ = 0;
+      anchor_count_ = 0;
+      anchor_position_deg_ = 0.0;
+      anchor_valid_ = false;  // set below (relock) from a known position
+      locked_ = false;
+    } else {
+      const std::int32_t d = counter_delta(s.quadrant_count, last_count_);
+      count_unwrapped_ += d;
+      count_changed = d != 0;
+    }
+    last_count_ = s.quadrant_count;
+  } else {
+    has_counter_ = false;
+  }
+
+  const double dt = has_position_ ? s.t_s - last_t_s_ : 0.0;
+  const bool gap = !(dt <= config_.max_gap_s);  // also NaN
+  const double dt_pred = (std::isfinite(dt) && dt > 0.0) ? dt : 0.0;
+
+  double p = 0.0;
+  if (!locked_ || gap) {
+    const double theta360 = half_deg + 180.0 * hall_half(half_deg, s.q0, s.q1);
+    if (!has_position_) {
+      p = theta360;
+    } else {
+      // Turn from the counter when it was anchored, else from the prediction.
+      const double ref =
+          (use_counter && anchor_valid_)
+              ? anchor_position_deg_ + 90.0 * static_cast<double>(count_unwrapped_ - anchor_count_)
+              : position_deg_ + rate_dps_ * dt_pred;
+      p = theta360 + 360.0 * std::round((ref - theta360) / 360.0);
+    }
+    if (use_counter) {
+      anchor_position_deg_ = p;
+      anchor_count_ = count_unwrapped_;
+      anchor_valid_ = true;
+    }
+    rate_dps_ = (has_position_ && dt_pred > 0.0 && !gap) ? rate_dps_ : 0.0;
+    st.relocked = true;
+    locked_ = true;
+  } else {
+    const double pred = position_deg_ + rate_dps_ * dt_pred;
+    p = half_deg + 180.0 * std::round((pred - half_deg) / 180.0);
+    if (use_counter && count_changed) {
+      if (anchor_valid_) {
+        const double p_cnt =
+            anchor_position_deg_ + 90.0 * static_cast<double>(count_unwrapped_ - anchor_count_);
+        const double p2 = p + 360.0 * std::round((p_cnt - p) / 360.0);
+        if (p2 != p) {
+          st.counter_corrected = true;
+          p = p2;
+        }
+      }
+      anchor_position_deg_ = p;
+      anchor_count_ = count_unwrapped_;
+      anchor_valid_ = true;
+    }
+    if (dt_pred > 0.0) rate_dps_ += 0.25 * ((p - position_deg_) / dt_pred - rate_dps_);
+  }
+
+  has_position_ = true;
+  position_deg_ = p;
+  last_t_s_ = s.t_s;
+
+  const double theta360 = wrap360(p);
+  const double centre = 90.0 * hall_quadrant(s.q0, s.q1) + 45.0;
+  double d = std::fabs(theta360 - centre);
+  if (d > 180.0) d = 360.0 - d;
+  st.hall_consistent = d <= 45.0 + config_.hall_tolerance_deg;
+  st.position_deg = p;
+  st.half_turns = std::llround((p - half_deg) / 180.0);
+  return st;
+}
+
+std::expected<void, FitError> measured_angles(std::span<const Sample> samples,
+                                              const ElectricalParams& electrical,
+                                              std::span<double> out_deg,
+                                              const FieldAngleTrackerConfig& config) noexcept {
+  if (out_deg.size() != samples.size()) return std::unexpected(FitError::kReferenceMismatch);
+  if (!is_valid(electrical)) return std::unexpected(FitError::kInvalidParameters);
+  const ElectricalCorrection corr(electrical);
+  FieldAngleTracker tracker(config);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const CorrectedPoint p = corr.apply(samples[i]);
+    if (!std::isfinite(p.c) || !std::isfinite(p.s) || !std::isfinite(samples[i].t_s)) {
+      return std::unexpected(FitError::kNonFiniteInput);
+    }
+    out_deg[i] = tracker.update(half_angle_deg(p), samples[i]).position_deg;
+  }
+  return {};
+}
+
+}  // namespace agw::calib
