@@ -78,8 +78,11 @@ struct Signal {
   std::string unit;
   std::vector<std::string> receivers;
   MuxRole mux_role = MuxRole::kNone;
-  std::uint64_t mux_value = 0;            ///< for kMultiplexed / kMultiplexedMultiplexor
-  std::vector<ExtendedMux> extended_mux;  ///< SG_MUL_VAL_ entries for this signal
+  std::uint64_t mux_value = 0;  ///< for kMultiplexed / kMultiplexedMultiplexor
+  /// SG_MUL_VAL_ entries for this signal. When not empty they decide when the signal is present,
+  /// whatever `mux_value` says; a signal marked "M" may have them too (cantools writes a nested
+  /// multiplexor as "M" plus SG_MUL_VAL_ instead of "mNM").
+  std::vector<ExtendedMux> extended_mux;
   std::vector<ValueDescription> choices;  ///< VAL_ (raw value → text)
   std::string comment;
   std::vector<Attribute> attributes;
