@@ -2,7 +2,6 @@
 #include "gateway/can/can_socket.hpp"
 
 #include <linux/can/raw.h>
-#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/uio.h>
 #include <unistd.h>
@@ -73,22 +72,16 @@ CanSocket CanSocket::open(std::string_view interface, const CanSocketOptions& op
     return std::move(s);
   };
 
-  const can_err_mask_t err_mask = options.error_mask & CAN_ERR_MASK;
-  if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, err_mask); e) return fail(e);
-  if (options.no_data_frames) {
-    if (::setsockopt(s.fd_, SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0) != 0) {
-      return fail(last_errno());
-    }
-  } else if (!options.filters.empty()) {
-    std::vector<can_filter> k;  // start-up only
-    k.reserve(options.filters.size());
+  s.error_mask_ = options.error_mask & CAN_ERR_MASK;
+  s.no_data_frames_ = options.no_data_frames;
+  if (options.filters.empty()) {
+    s.filters_.push_back(can_filter{0, 0});  // the kernel's default: every data frame
+  } else {
+    s.filters_.reserve(options.filters.size());
     for (const CanFilter& f : options.filters)
-      k.push_back(to_kernel(f));
-    if (::setsockopt(s.fd_, SOL_CAN_RAW, CAN_RAW_FILTER, k.data(),
-                     static_cast<socklen_t>(k.size() * sizeof(can_filter))) != 0) {
-      return fail(last_errno());
-    }
+      s.filters_.push_back(to_kernel(f));
   }
+  if (auto e = s.apply_receive_filters(); e) return fail(e);
   if (options.fd_frames) {
     if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, 1); e) return fail(e);
     s.fd_enabled_ = true;
@@ -145,6 +138,9 @@ CanSocket::CanSocket(CanSocket&& other) noexcept
       link_(std::exchange(other.link_, LinkState::closed)),
       name_(other.name_),
       last_kernel_drops_(other.last_kernel_drops_),
+      filters_(std::move(other.filters_)),
+      no_data_frames_(other.no_data_frames_),
+      error_mask_(other.error_mask_),
       counters_(other.counters_),
       errors_(other.errors_) {}
 
@@ -160,6 +156,9 @@ CanSocket& CanSocket::operator=(CanSocket&& other) noexcept {
     link_ = std::exchange(other.link_, LinkState::closed);
     name_ = other.name_;
     last_kernel_drops_ = other.last_kernel_drops_;
+    filters_ = std::move(other.filters_);
+    no_data_frames_ = other.no_data_frames_;
+    error_mask_ = other.error_mask_;
     counters_ = other.counters_;
     errors_ = other.errors_;
   }
@@ -186,30 +185,38 @@ void CanSocket::set_link(LinkState s) noexcept {
   link_ = s;
 }
 
+std::error_code CanSocket::apply_receive_filters() noexcept {
+  const can_err_mask_t mask = error_mask_;
+  if (auto e = set_option(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, mask); e) return e;
+  const void* data = no_data_frames_ ? nullptr : filters_.data();
+  const auto size =
+      static_cast<socklen_t>(no_data_frames_ ? 0 : filters_.size() * sizeof(can_filter));
+  if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, data, size) != 0) return last_errno();
+  return {};
+}
+
 std::error_code CanSocket::refresh_link() noexcept {
   if (fd_ < 0) return CanErrc::not_open;
-  ifreq ifr{};
-  std::memcpy(ifr.ifr_name, name_.data(), IFNAMSIZ);
-  if (::ioctl(fd_, SIOCGIFINDEX, &ifr) != 0) {
-    if (errno == ENODEV) {
+  LinkEvent link;
+  if (const auto e = query_link(interface(), link); e) {
+    if (e == std::errc::no_such_device) {
       set_link(LinkState::absent);
       return {};
     }
-    return last_errno();
+    return e;
   }
-  const int index = ifr.ifr_ifindex;
-  if (::ioctl(fd_, SIOCGIFFLAGS, &ifr) != 0) {
-    if (errno == ENODEV) {  // gone between the two calls
-      set_link(LinkState::absent);
-      return {};
-    }
-    return last_errno();
-  }
-  const bool up = (ifr.ifr_flags & IFF_UP) != 0;
+  const int index = link.ifindex;
+  const bool up = link.up;
 
   // The kernel's binding is the truth: after a removal it is 0 even if the new interface got
   // the old index back.
   if (bound_ifindex(fd_) != index) {
+    if (ever_bound_) {
+      if (auto e = apply_receive_filters(); e) {
+        ++counters_.rebind_failures;
+        return e;
+      }
+    }
     sockaddr_can addr{};
     addr.can_family = AF_CAN;
     addr.can_ifindex = index;

@@ -17,7 +17,8 @@
 //    delivery by itself when the interface comes up); ENODEV/ENXIO → absent (the kernel unbound
 //    the socket). refresh_link() re-reads the interface (index, IFF_UP) and re-binds to a new
 //    index; on_link_event() calls it for InterfaceMonitor events that concern this interface.
-//    The fd never changes, so the event-loop registration stays valid.
+//    The fd never changes, so the event-loop registration stays valid; filters and the error
+//    mask are re-applied on re-bind (the kernel drops them when the interface is removed).
 //  - The per-frame path (send, receive) does no allocation and no locking.
 #pragma once
 
@@ -28,6 +29,7 @@
 #include <span>
 #include <string_view>
 #include <system_error>
+#include <vector>
 
 #include "gateway/can/can_error.hpp"
 #include "gateway/can/interface_monitor.hpp"
@@ -131,6 +133,7 @@ class CanSocket {
   bool on_link_event(const LinkEvent& event) noexcept;
 
  private:
+  std::error_code apply_receive_filters() noexcept;
   void set_link(LinkState s) noexcept;
   void note_drops(std::uint32_t kernel_count) noexcept;
   void close() noexcept;
@@ -144,6 +147,11 @@ class CanSocket {
   LinkState link_ = LinkState::closed;
   std::array<char, IFNAMSIZ> name_{};
   std::uint32_t last_kernel_drops_ = 0;
+  // Receive filters, kept to re-apply on re-bind: the kernel forgets a socket's filter list
+  // when its interface is unregistered (raw_notify: count = 0 → no data frames after bind).
+  std::vector<can_filter> filters_;
+  bool no_data_frames_ = false;
+  std::uint32_t error_mask_ = 0;
   mutable CanCounters counters_;
   CanErrorTracker errors_;
   alignas(8) std::array<unsigned char, kControlBufferSize> control_{};

@@ -43,6 +43,56 @@ bool parse_link(const nlmsghdr* h, LinkEvent& ev) noexcept {
 
 }  // namespace
 
+std::error_code query_link(std::string_view name, LinkEvent& out) noexcept {
+  if (name.empty() || name.size() >= IFNAMSIZ) return CanErrc::invalid_interface_name;
+  const int fd = ::socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE);
+  if (fd < 0) return last_errno();
+  const timeval limit{1, 0};  // never hang the loop on a kernel that does not answer
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &limit, sizeof limit);
+  struct Request {
+    nlmsghdr h;
+    ifinfomsg ifi;
+    alignas(NLMSG_ALIGNTO) unsigned char attr[RTA_SPACE(IFNAMSIZ)];
+  } req{};
+  req.h.nlmsg_type = RTM_GETLINK;
+  req.h.nlmsg_flags = NLM_F_REQUEST;
+  req.h.nlmsg_seq = 1;
+  req.ifi.ifi_family = AF_UNSPEC;
+  auto* rta = reinterpret_cast<rtattr*>(req.attr);
+  rta->rta_type = IFLA_IFNAME;
+  rta->rta_len = static_cast<unsigned short>(RTA_LENGTH(name.size() + 1));
+  std::memcpy(RTA_DATA(rta), name.data(), name.size());  // NUL from value-initialisation
+  req.h.nlmsg_len =
+      static_cast<std::uint32_t>(NLMSG_LENGTH(sizeof(ifinfomsg)) + RTA_SPACE(name.size() + 1));
+  std::error_code result = std::make_error_code(std::errc::protocol_error);
+  if (::send(fd, &req, req.h.nlmsg_len, 0) < 0) {
+    result = last_errno();
+  } else {
+    alignas(8) unsigned char buf[8192];
+    // The kernel answers within send(); the receive only collects the reply.
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n < 0) {
+      result = last_errno();
+    } else {
+      int len = static_cast<int>(n);
+      for (auto* h = reinterpret_cast<nlmsghdr*>(buf); NLMSG_OK(h, len); h = NLMSG_NEXT(h, len)) {
+        if (h->nlmsg_type == NLMSG_ERROR) {
+          const auto* err = static_cast<const nlmsgerr*>(NLMSG_DATA(h));
+          result = err->error == 0 ? std::make_error_code(std::errc::protocol_error)
+                                   : std::error_code(-err->error, std::system_category());
+          break;
+        }
+        if (h->nlmsg_type == RTM_NEWLINK && parse_link(h, out)) {
+          result.clear();
+          break;
+        }
+      }
+    }
+  }
+  ::close(fd);
+  return result;
+}
+
 InterfaceMonitor InterfaceMonitor::open(std::error_code& ec) {
   ec.clear();
   InterfaceMonitor m;

@@ -38,6 +38,13 @@ struct MonitorCounters {
   std::uint64_t malformed = 0;    ///< messages that failed to parse (skipped)
 };
 
+/// Reads the current state of one interface by name (RTM_GETLINK on a private rtnetlink socket;
+/// fills ifindex, up, running, name). ENODEV if there is no such interface. Unlike the
+/// SIOCGIFINDEX/SIOCGIFFLAGS ioctls (and if_nametoindex), a missing name never makes a
+/// privileged caller's kernel try to load a module named after it (dev_load), which can block
+/// for a long time.
+std::error_code query_link(std::string_view name, LinkEvent& out) noexcept;
+
 class InterfaceMonitor {
  public:
   InterfaceMonitor() = default;  ///< closed

@@ -53,6 +53,19 @@ TEST(CanSocketHost, NamesOfStatesAndErrors) {
   EXPECT_NE(std::error_code(CanErrc::invalid_id).message().find("11 bits"), std::string::npos);
 }
 
+TEST(QueryLinkHost, ReadsLoopbackAndReportsMissingInterfaces) {
+  LinkEvent lo;
+  ASSERT_FALSE(query_link("lo", lo));
+  EXPECT_EQ(lo.name_view(), "lo");
+  EXPECT_GT(lo.ifindex, 0);
+  EXPECT_TRUE(lo.up);
+  EXPECT_FALSE(lo.removed);
+  LinkEvent none;
+  EXPECT_EQ(query_link("agwnone0", none), std::errc::no_such_device);
+  EXPECT_EQ(query_link("", none), CanErrc::invalid_interface_name);
+  EXPECT_EQ(query_link("sixteen_chars_xx", none), CanErrc::invalid_interface_name);
+}
+
 TEST(InterfaceMonitorHost, OpensWithoutPrivilegeAndDrainsNothing) {
   std::error_code ec;
   InterfaceMonitor m = InterfaceMonitor::open(ec);
