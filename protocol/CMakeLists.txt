@@ -1,3 +1,17 @@
 # protocol/ — DBC model, parser and writer (protocol/dbc), signal codec, E2E, candump formats.
 add_subdirectory(dbc)
+
+# ---- agw_protocol: codec, E2E, candump formats (no I/O, no SocketCAN) ------------------------
+add_library(agw_protocol STATIC
+  errors.cpp
+  codec.cpp
+  e2e.cpp
+  candump.cpp)
+target_link_libraries(agw_protocol PUBLIC agw_warnings agw_dbc PRIVATE fmt::fmt)
+
 add_subdirectory(tools)
+add_subdirectory(tests)
+add_subdirectory(bench)
+if(AGW_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,1 @@
+# protocol/bench — codec benchmarks (filled in next).

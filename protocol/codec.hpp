@@ -1,0 +1,244 @@
+// protocol/codec.hpp — signal codec: DBC message layouts turned into precomputed shift/mask plans,
+// and the encode/decode calls the gateway (hot path) and dbc-tool (whole frames) use.
+//
+// Contract:
+//  * MessageCodec::build(message) validates the layout once (lengths, float types, multiplexing)
+//    and precomputes one plan per signal; the codec keeps its own copy of the message.
+//  * Hot path — find_signal() once at start-up, then decode_raw / decode_physical / encode_raw /
+//    encode_physical / is_active with the handle: noexcept, no heap allocation, no I/O, no locks.
+//    They read and write only the bytes of the given span; a signal (or its multiplexor switch)
+//    that does not fit the span is reported as kSignalOutsidePayload, never read out of bounds.
+//  * Raw values are 64-bit patterns: unsigned signals zero-extended, signed signals sign-extended
+//    (static_cast<std::int64_t> gives the value), float signals the IEEE bits of the raw float.
+//  * physical = raw · factor + offset. Encoding rounds (value − offset) / factor to the nearest
+//    integer (halfway cases away from zero). The range is [min, max] of the DBC (none when both
+//    are 0) intersected with what the bits can hold; a raw value named by a VAL_ entry is always
+//    accepted. Out of range: RangePolicy::kStrict → kOutOfRange, nothing written;
+//    RangePolicy::kClamp → the nearest limit is written and EncodeStatus::kClamped returned.
+//  * Multiplexing: `mN` signals are switched by the message's single `M` signal; SG_MUL_VAL_
+//    (extended multiplexing) names the switch and value ranges explicitly and replaces N; `mNM`
+//    switches cascade. A switch value is its raw integer value. A multiplexed signal is read and
+//    written only when its switches select it (kInactiveSignal otherwise): encode switches first.
+//  * decode() of a whole frame (allocates; for tools) returns the active signals in DBC order;
+//    a switch value that selects no signal is reported in unused_mux_values, not decoded as
+//    garbage; active signals that share bits make the frame ambiguous (kOverlappingSignals).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <expected>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "protocol/can_frame.hpp"
+#include "protocol/dbc/model.hpp"
+#include "protocol/errors.hpp"
+
+namespace agw::protocol {
+
+inline constexpr std::uint16_t kNoSignal = 0xFFFF;
+
+struct CodecError {
+  CodecErrc code{};
+  std::uint16_t signal = kNoSignal;  ///< index in dbc::Message::signals, kNoSignal if none
+  friend bool operator==(const CodecError&, const CodecError&) = default;
+};
+
+/// Names one signal of one MessageCodec; cheap to copy. Obtained from find_signal().
+class SignalHandle {
+ public:
+  constexpr SignalHandle() noexcept = default;
+  [[nodiscard]] constexpr bool valid() const noexcept { return index_ != kNoSignal; }
+  [[nodiscard]] constexpr std::uint16_t index() const noexcept { return index_; }
+  friend constexpr bool operator==(SignalHandle, SignalHandle) noexcept = default;
+
+ private:
+  friend class MessageCodec;
+  constexpr explicit SignalHandle(std::uint16_t index) noexcept : index_(index) {}
+  std::uint16_t index_ = kNoSignal;
+};
+
+enum class RangePolicy : std::uint8_t {
+  kStrict,  ///< out-of-range value → kOutOfRange, buffer unchanged
+  kClamp,   ///< out-of-range value → nearest limit written, EncodeStatus::kClamped
+};
+
+struct DecodedSignal {
+  SignalHandle handle;
+  const dbc::Signal* signal = nullptr;  ///< into the codec's message copy
+  std::uint64_t raw = 0;
+  double physical = 0.0;
+  const std::string* choice = nullptr;  ///< VAL_ text of the raw value, nullptr if none
+};
+
+/// A multiplexor switch whose value selects no multiplexed signal.
+struct UnusedMuxValue {
+  SignalHandle switch_signal;
+  std::int64_t value = 0;
+};
+
+struct DecodedFrame {
+  std::vector<DecodedSignal> signals;             ///< active signals, in DBC order
+  std::vector<UnusedMuxValue> unused_mux_values;  ///< non-empty: "mux value without signals"
+  std::vector<SignalHandle> truncated;  ///< active but beyond the payload (allow_truncated only)
+  bool length_mismatch = false;         ///< payload length differs from the DBC message size
+
+  [[nodiscard]] bool has_unused_mux_value() const noexcept { return !unused_mux_values.empty(); }
+};
+
+struct DecodeOptions {
+  bool allow_truncated = false;  ///< false: an active signal beyond the payload is an error
+  bool allow_overlap = false;    ///< false: active signals sharing bits are an error
+};
+
+struct SignalValue {
+  SignalHandle handle;
+  double physical = 0.0;
+};
+
+struct EncodeOptions {
+  RangePolicy range = RangePolicy::kStrict;
+  /// false: every active signal needs a value (kMissingSignal). true: a missing signal takes its
+  /// GenSigStartValue attribute (raw, as the DBC defines it), or raw 0 without one.
+  bool use_start_values = false;
+};
+
+struct EncodeReport {
+  std::vector<SignalHandle> clamped;    ///< values clamped to their range (RangePolicy::kClamp)
+  std::vector<SignalHandle> defaulted;  ///< signals that took their start value
+};
+
+namespace detail {
+/// Precomputed placement and scaling of one signal (internal; public only for inlining).
+struct SignalPlan {
+  std::uint64_t mask = 0;  ///< `length` low bits set
+  double factor = 1.0;
+  double offset = 0.0;
+  double lo = 0.0;  ///< encode range: raw limits (integer) or physical (float)
+  double hi = 0.0;
+  std::uint64_t raw_lo = 0;  ///< integer raw limits as patterns (signed: sign-extended)
+  std::uint64_t raw_hi = 0;
+  std::uint32_t lsb_pos = 0;  ///< Intel: start bit; Motorola: network bit number of the LSB
+  std::uint8_t length = 0;
+  std::uint8_t first_byte = 0;  ///< lowest byte the signal touches
+  std::uint8_t end_byte = 0;    ///< one past the highest byte: needs a payload of ≥ end_byte
+  std::uint8_t shift9 = 0;      ///< nine-byte signals: bit offset of the LSB inside its byte
+  bool big_endian = false;
+  bool is_signed = false;
+  bool nine_bytes = false;  ///< spans 9 bytes (long unaligned signals)
+  bool has_range = false;   ///< float: [min, max] given
+  dbc::ValueType type = dbc::ValueType::kInteger;
+  std::uint16_t switch_index = kNoSignal;  ///< multiplexor switch, kNoSignal if always present
+  std::uint32_t ranges_begin = 0;          ///< into MessageCodec::mux_ranges_
+  std::uint32_t ranges_count = 0;
+  std::uint32_t choices_begin = 0;  ///< into MessageCodec::choices_ (sorted by raw value)
+  std::uint32_t choices_count = 0;
+};
+struct ChoiceEntry {
+  std::int64_t value = 0;
+  std::uint32_t index = 0;  ///< into dbc::Signal::choices
+};
+}  // namespace detail
+
+class MessageCodec {
+ public:
+  [[nodiscard]] static std::expected<MessageCodec, CodecError> build(const dbc::Message& message);
+
+  [[nodiscard]] const dbc::Message& message() const noexcept { return message_; }
+  [[nodiscard]] std::size_t signal_count() const noexcept { return plans_.size(); }
+  [[nodiscard]] SignalHandle handle_at(std::size_t index) const noexcept;
+  [[nodiscard]] std::expected<SignalHandle, CodecError> find_signal(
+      std::string_view name) const noexcept;
+  /// Precondition: handle.valid() and from this codec.
+  [[nodiscard]] const dbc::Signal& signal(SignalHandle handle) const noexcept;
+
+  // ---- hot path: noexcept, no allocation -------------------------------------------------
+  [[nodiscard]] std::expected<std::uint64_t, CodecError> decode_raw(
+      SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept;
+  [[nodiscard]] std::expected<double, CodecError> decode_physical(
+      SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept;
+  [[nodiscard]] std::expected<EncodeStatus, CodecError> encode_raw(
+      SignalHandle handle, std::uint64_t raw, std::span<std::uint8_t> payload,
+      RangePolicy policy = RangePolicy::kStrict) const noexcept;
+  [[nodiscard]] std::expected<EncodeStatus, CodecError> encode_physical(
+      SignalHandle handle, double value, std::span<std::uint8_t> payload,
+      RangePolicy policy = RangePolicy::kStrict) const noexcept;
+  /// Whether the signal's switches select it in this payload (always true without multiplexing).
+  [[nodiscard]] std::expected<bool, CodecError> is_active(
+      SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept;
+
+  // ---- conversions and look-ups (no allocation) ------------------------------------------
+  [[nodiscard]] double to_physical(SignalHandle handle, std::uint64_t raw) const noexcept;
+  /// Raw value for a physical one under the policy, without writing anything.
+  [[nodiscard]] std::expected<std::uint64_t, CodecError> to_raw(
+      SignalHandle handle, double value, RangePolicy policy,
+      EncodeStatus* status = nullptr) const noexcept;
+  /// VAL_ text for a raw value, nullptr if none.
+  [[nodiscard]] const std::string* choice_text(SignalHandle handle,
+                                               std::uint64_t raw) const noexcept;
+  /// Raw value (pattern) of a VAL_ text.
+  [[nodiscard]] std::expected<std::uint64_t, CodecError> find_choice(
+      SignalHandle handle, std::string_view text) const noexcept;
+
+  // ---- whole frames (allocate; for tools) ------------------------------------------------
+  [[nodiscard]] std::expected<DecodedFrame, CodecError> decode(
+      std::span<const std::uint8_t> payload, const DecodeOptions& options = {}) const;
+  /// Encodes into out[0, message size) (zeroed first: unused bits are 0); out must hold it.
+  [[nodiscard]] std::expected<EncodeReport, CodecError> encode(
+      std::span<const SignalValue> values, std::span<std::uint8_t> out,
+      const EncodeOptions& options = {}) const;
+
+  /// DBC bit numbers (8·byte + bit, bit 0 = LSB of the byte) of the signal, MSB first.
+  [[nodiscard]] std::vector<std::uint32_t> signal_bits(SignalHandle handle) const;
+  /// "signal 'Name': <reason>" (or just the reason), for people.
+  [[nodiscard]] std::string describe(const CodecError& error) const;
+
+ private:
+  MessageCodec() = default;
+  [[nodiscard]] bool valid_handle(SignalHandle handle) const noexcept {
+    return handle.index() < plans_.size();
+  }
+  [[nodiscard]] std::expected<bool, CodecError> active_unchecked(
+      std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept;
+  [[nodiscard]] bool in_mux_ranges(const detail::SignalPlan& plan,
+                                   std::int64_t value) const noexcept;
+  [[nodiscard]] bool is_choice(const detail::SignalPlan& plan, std::int64_t raw) const noexcept;
+
+  dbc::Message message_;
+  std::vector<detail::SignalPlan> plans_;
+  std::vector<dbc::MuxRange> mux_ranges_;
+  std::vector<detail::ChoiceEntry> choices_;
+  std::vector<std::uint16_t> order_;  ///< switches before the signals they switch
+  std::vector<std::array<std::uint64_t, 8>> bit_masks_;  ///< 512-bit occupancy per signal
+};
+
+/// All messages of a database, looked up by frame id. Messages whose codec cannot be built are
+/// kept aside with the reason, so that one bad message does not hide the others.
+class DatabaseCodec {
+ public:
+  struct BrokenMessage {
+    dbc::Message message;
+    CodecError error;
+  };
+
+  [[nodiscard]] static DatabaseCodec build(const dbc::Database& database);
+
+  [[nodiscard]] const MessageCodec* find(std::uint32_t id, bool extended) const noexcept;
+  [[nodiscard]] const MessageCodec* find(std::string_view name) const noexcept;
+  /// The codec for a received frame: kNotADataFrame, kUnknownFrame or kBrokenMessage otherwise.
+  [[nodiscard]] std::expected<const MessageCodec*, CodecError> for_frame(
+      const CanFrame& frame) const noexcept;
+
+  [[nodiscard]] std::span<const MessageCodec> messages() const noexcept { return codecs_; }
+  [[nodiscard]] std::span<const BrokenMessage> broken() const noexcept { return broken_; }
+  [[nodiscard]] const BrokenMessage* find_broken(std::uint32_t id, bool extended) const noexcept;
+
+ private:
+  std::vector<MessageCodec> codecs_;
+  std::vector<BrokenMessage> broken_;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> by_id_;  ///< sorted (key, codec index)
+};
+
+}  // namespace agw::protocol

@@ -1,0 +1,1 @@
+# protocol/fuzz — libFuzzer targets (filled in next).
