@@ -103,6 +103,7 @@ struct Message {
   std::vector<Attribute> attributes;
   SourceLocation location;
 
+  /// The signal named `signal_name`; failing that, the one whose long name (see long_name) it is.
   [[nodiscard]] const Signal* find_signal(std::string_view signal_name) const noexcept;
   friend bool operator==(const Message&, const Message&) = default;
 };
@@ -203,11 +204,19 @@ struct Database {
   /// never see it; the writer writes it back.
   std::optional<Message> independent_signals;
 
-  /// Look-ups in `messages` (first match; duplicates are rejected in strict mode).
+  /// Look-ups in `messages` (first match; duplicates are rejected in strict mode). By name: the
+  /// DBC name first, failing that the long name (see long_name).
   [[nodiscard]] const Message* find_message(std::string_view name) const noexcept;
   [[nodiscard]] const Message* find_message(std::uint32_t id, bool extended) const noexcept;
   friend bool operator==(const Database&, const Database&) = default;
 };
+
+/// The name CANdb++ and cantools show: DBC names are limited to 32 characters, longer ones are
+/// kept in the attribute SystemSignalLongSymbol / SystemMessageLongSymbol / SystemNodeLongSymbol.
+/// Returns that attribute's value when set, else `name`.
+[[nodiscard]] std::string_view long_name(const Signal& signal) noexcept;
+[[nodiscard]] std::string_view long_name(const Message& message) noexcept;
+[[nodiscard]] std::string_view long_name(const Node& node) noexcept;
 
 /// The DBC id as written in a file: `id`, plus bit 31 for extended frames.
 [[nodiscard]] constexpr std::uint32_t dbc_id(const Message& message) noexcept {

@@ -4,8 +4,10 @@
 
 #include <fmt/format.h>
 
+#include <array>
 #include <bitset>
 #include <map>
+#include <optional>
 #include <string_view>
 #include <unordered_map>
 #include <utility>
@@ -19,7 +21,7 @@ constexpr std::uint32_t kMaxFrameBits = 64 * 8;
 /// Per message, at most this many (multiplexor, value) groups are formed for the overlap check:
 /// SG_MUL_VAL_ ranges can span 2^64 values. Signals beyond the budget are only checked against
 /// the signals that are always present.
-constexpr std::size_t kMuxValueBudget = 4096;
+constexpr std::size_t kMuxValueBudget = 1024;
 
 using Bits = std::bitset<kMaxFrameBits>;
 
@@ -78,9 +80,30 @@ class LayoutCheck {
   }
 
  private:
-  struct Group {
+  /// Signals that can be present together, with the first owner of every bit (for messages).
+  struct Occupancy {
     Bits bits;
-    std::vector<std::size_t> members;
+    std::array<std::size_t, kMaxFrameBits> owner{};
+
+    /// The owner of the first bit that `b` shares with this set, if any.
+    [[nodiscard]] std::optional<std::size_t> owner_of(const Bits& b) const {
+      const Bits common = bits & b;
+      if (common.none()) return std::nullopt;
+      for (std::size_t k = 0; k < kMaxFrameBits; ++k) {
+        if (common.test(k)) return owner[k];
+      }
+      return std::nullopt;
+    }
+
+    /// Adds `b` as signal `index`; returns the owner of a bit it shares, if any.
+    std::optional<std::size_t> add(const Bits& b, std::size_t index) {
+      const std::optional<std::size_t> clash = owner_of(b);
+      for (std::size_t k = 0; k < kMaxFrameBits; ++k) {
+        if (b.test(k) && !bits.test(k)) owner[k] = index;
+      }
+      bits |= b;
+      return clash;
+    }
   };
 
   /// `independent`: the pseudo-message VECTOR__INDEPENDENT_SIG_MSG, whose signals are not placed
@@ -175,32 +198,23 @@ class LayoutCheck {
   void check_overlaps(const Message& message, const std::vector<Bits>& bits,
                       const std::vector<bool>& placed, const Signal* multiplexor) {
     const auto& signals = message.signals;
-    Bits always;
-    std::vector<std::size_t> always_members;
-    const auto first_overlap = [&](const Bits& b, const std::vector<std::size_t>& members) {
-      for (const std::size_t m : members) {
-        if ((bits[m] & b).any()) return m;
-      }
-      return members.front();
-    };
+    Occupancy always;
     for (std::size_t i = 0; i < signals.size(); ++i) {
       if (!placed[i] || !always_present(signals[i])) continue;
-      if ((always & bits[i]).any()) {
-        report_overlap(message, signals[i], signals[first_overlap(bits[i], always_members)]);
+      if (const auto clash = always.add(bits[i], i)) {
+        report_overlap(message, signals[i], signals[*clash]);
       }
-      always |= bits[i];
-      always_members.push_back(i);
     }
     std::unordered_map<std::string_view, std::size_t> index;
     for (std::size_t i = 0; i < signals.size(); ++i)
       index.try_emplace(signals[i].name, i);
-    std::map<std::pair<std::string_view, std::uint64_t>, Group> groups;
+    std::map<std::pair<std::string_view, std::uint64_t>, Occupancy> groups;
     std::size_t budget = kMuxValueBudget;
     for (std::size_t i = 0; i < signals.size(); ++i) {
       const Signal& signal = signals[i];
       if (!placed[i] || always_present(signal)) continue;
-      if ((always & bits[i]).any()) {
-        report_overlap(message, signal, signals[first_overlap(bits[i], always_members)]);
+      if (const auto clash = always.owner_of(bits[i])) {
+        report_overlap(message, signal, signals[*clash]);
         continue;
       }
       std::string_view switch_name;
@@ -224,13 +238,10 @@ class LayoutCheck {
       for (const MuxRange& range : ranges) {
         for (std::uint64_t v = range.low; !reported && budget > 0; ++v) {
           --budget;
-          Group& group = groups[{switch_name, v}];
-          if ((group.bits & bits[i]).any()) {
-            report_overlap(message, signal, signals[first_overlap(bits[i], group.members)]);
+          if (const auto clash = groups[{switch_name, v}].add(bits[i], i)) {
+            report_overlap(message, signal, signals[*clash]);
             reported = true;
           }
-          group.bits |= bits[i];
-          group.members.push_back(i);
           if (v == range.high) break;
         }
         if (reported || budget == 0) break;

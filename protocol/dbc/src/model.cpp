@@ -1,36 +1,64 @@
 // Look-ups and helpers of the DBC model.
 #include "protocol/dbc/model.hpp"
 
-#include <algorithm>
+#include <variant>
 
 namespace agw::protocol::dbc {
-
-const Signal* Message::find_signal(std::string_view signal_name) const noexcept {
-  const auto it = std::find_if(signals.begin(), signals.end(),
-                               [&](const Signal& s) { return s.name == signal_name; });
-  return it == signals.end() ? nullptr : &*it;
-}
-
-const Message* Database::find_message(std::string_view name) const noexcept {
-  const auto it = std::find_if(messages.begin(), messages.end(),
-                               [&](const Message& m) { return m.name == name; });
-  return it == messages.end() ? nullptr : &*it;
-}
-
-const Message* Database::find_message(std::uint32_t id, bool extended) const noexcept {
-  const auto it = std::find_if(messages.begin(), messages.end(), [&](const Message& m) {
-    return m.id == id && m.extended == extended;
-  });
-  return it == messages.end() ? nullptr : &*it;
-}
-
 namespace {
+
+std::string_view string_attribute(const std::vector<Attribute>& attributes, std::string_view name,
+                                  std::string_view fallback) noexcept {
+  for (const Attribute& a : attributes) {
+    if (a.name != name) continue;
+    if (const auto* s = std::get_if<std::string>(&a.value); s != nullptr && !s->empty()) return *s;
+  }
+  return fallback;
+}
+
+/// First element named `name`, else the first whose long name is `name`.
+template <typename T>
+const T* find_named(const std::vector<T>& items, std::string_view name) noexcept {
+  for (const T& item : items) {
+    if (item.name == name) return &item;
+  }
+  for (const T& item : items) {
+    if (long_name(item) == name) return &item;
+  }
+  return nullptr;
+}
+
 void clear_message_locations(Message& message) noexcept {
   message.location = {};
   for (Signal& signal : message.signals)
     signal.location = {};
 }
+
 }  // namespace
+
+std::string_view long_name(const Signal& signal) noexcept {
+  return string_attribute(signal.attributes, "SystemSignalLongSymbol", signal.name);
+}
+std::string_view long_name(const Message& message) noexcept {
+  return string_attribute(message.attributes, "SystemMessageLongSymbol", message.name);
+}
+std::string_view long_name(const Node& node) noexcept {
+  return string_attribute(node.attributes, "SystemNodeLongSymbol", node.name);
+}
+
+const Signal* Message::find_signal(std::string_view signal_name) const noexcept {
+  return find_named(signals, signal_name);
+}
+
+const Message* Database::find_message(std::string_view name) const noexcept {
+  return find_named(messages, name);
+}
+
+const Message* Database::find_message(std::uint32_t id, bool extended) const noexcept {
+  for (const Message& m : messages) {
+    if (m.id == id && m.extended == extended) return &m;
+  }
+  return nullptr;
+}
 
 void clear_locations(Database& database) noexcept {
   for (Message& message : database.messages)

@@ -249,8 +249,9 @@ class Parser {
   [[nodiscard]] bool at_line_end() const noexcept { return eof() || peek() == '\n'; }
   /// True when only blanks precede the current position on its line.
   [[nodiscard]] bool first_on_line() const noexcept {
-    for (std::size_t i = line_start_; i < pos_; ++i) {
-      if (!is_blank(text_[i])) return false;
+    // Backwards: stops at the previous token, so repeated calls along a line stay linear.
+    for (std::size_t i = pos_; i > line_start_; --i) {
+      if (!is_blank(text_[i - 1])) return false;
     }
     return true;
   }
