@@ -1,1 +1,26 @@
-# placeholder: filled in by the module's owner
+# gateway/source/hw — the real sensor through Linux IIO (ADC) and GPIO (libgpiod 1.6).
+# See DESIGN.md.
+add_library(agw_source_hw STATIC
+  hw_status.cpp
+  scan_format.cpp
+  sysfs_dir.cpp
+  iio_device.cpp
+  gpiod_chip.cpp
+  edge_timeline.cpp
+  turns_decoder.cpp
+  turns_control.cpp
+  pin_mapping.cpp
+  hw_config.cpp
+  hw_source.cpp)
+target_link_libraries(agw_source_hw PUBLIC agw_source_api agw_warnings fmt::fmt
+                      PRIVATE PkgConfig::GPIOD)
+
+# ---- tests (no hardware: a sysfs-like tree + FIFO for IIO, a fake GPIO chip; gpiod_chip_test
+# runs the real libgpiod against this machine's /dev)
+agw_add_gtest(agw_source_hw_test
+  SOURCES tests/scan_format_test.cpp tests/pin_mapping_test.cpp tests/turns_decoder_test.cpp
+          tests/turns_control_test.cpp tests/hw_source_iio_test.cpp
+          tests/hw_source_gpio_test.cpp tests/gpiod_chip_test.cpp
+  LIBS agw_source_hw)
+# Its own executable: it replaces the global operator new.
+agw_add_gtest(agw_source_hw_alloc_test SOURCES tests/hw_source_alloc_test.cpp LIBS agw_source_hw)

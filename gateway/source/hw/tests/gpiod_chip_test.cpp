@@ -1,0 +1,48 @@
+// The libgpiod implementation against this machine's /dev: it has no GPIO chip, so these are
+// the failure paths — each must fail cleanly with a message naming the device node.
+#include "gateway/source/hw/gpiod_chip.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "gateway/source/hw/hw_status.hpp"
+
+namespace agw::gateway::hw {
+namespace {
+
+void expect_fails(std::string_view chip, const std::string& must_contain) {
+  std::string what;
+  auto c = open_gpiod_chip(chip, what);
+  ASSERT_FALSE(c.has_value()) << chip << " opened?";
+  EXPECT_EQ(c.error(), make_error_code(HwErrc::kGpioUnavailable));
+  EXPECT_NE(what.find(must_contain), std::string::npos) << "message: " << what;
+}
+
+TEST(GpiodChip, MissingChipNamesItsDeviceNode) {
+  ASSERT_FALSE(std::filesystem::exists("/dev/gpiochip97"));
+  expect_fails("/dev/gpiochip97",
+               "GPIO chip /dev/gpiochip97 cannot be opened: No such file or directory");
+  expect_fails("gpiochip98", "GPIO chip /dev/gpiochip98 cannot be opened: No such file");
+  expect_fails("99", "GPIO chip /dev/gpiochip99 cannot be opened");
+}
+
+TEST(GpiodChip, SomethingThatIsNotAGpioChipIsRefused) {
+  expect_fails("/dev/null", "GPIO chip /dev/null cannot be opened");
+  const auto tmp = std::filesystem::temp_directory_path() / "agw-hw-not-a-chip";
+  std::ofstream(tmp) << "x";
+  expect_fails(tmp.string(), "GPIO chip " + tmp.string() + " cannot be opened");
+  std::filesystem::remove(tmp);
+}
+
+TEST(GpiodChip, EmptyNameIsAConfigError) {
+  std::string what;
+  auto c = open_gpiod_chip("", what);
+  ASSERT_FALSE(c.has_value());
+  EXPECT_EQ(c.error(), make_error_code(HwErrc::kConfigInvalid));
+  EXPECT_FALSE(what.empty());
+}
+
+}  // namespace
+}  // namespace agw::gateway::hw
