@@ -1,1 +1,13 @@
-# placeholder: filled in by the module's owner
+# calib/io — file formats: samples CSV, ANGLES.csv, scenario TOML, PARAMS.json. See DESIGN.md.
+add_library(agw_calib_io STATIC
+  angles_csv.cpp
+  error.cpp
+  params_json.cpp
+  samples_csv.cpp
+  scenario_toml.cpp
+  text_file.cpp)
+target_link_libraries(agw_calib_io
+  PUBLIC agw_warnings agw_calib_sim nlohmann_json::nlohmann_json
+  PRIVATE fmt::fmt tomlplusplus::tomlplusplus)
+
+add_subdirectory(tests)

@@ -162,14 +162,14 @@ std::expected<void, ScenarioError> validate(const Scenario& sc) {
     return fail("counter.initial", fmt::format("{} is out of range [-1024, 1023]", c.initial));
 
   AGW_CHECK(in_range("motion.start_deg", sc.motion.start_deg, -1e7, 1e7));
-  if (sc.motion.segments.empty()) return fail("motion", "needs at least one segment");
+  if (sc.motion.segments.empty()) return fail("motion.segments", "needs at least one segment");
   for (std::size_t i = 0; i < sc.motion.segments.size(); ++i)
-    AGW_CHECK(validate_segment(fmt::format("motion[{}]", i), sc.motion.segments[i]));
+    AGW_CHECK(validate_segment(fmt::format("motion.segments[{}]", i), sc.motion.segments[i]));
   if (motion_duration_s(sc.motion) > kMaxDuration)
     return fail("motion", fmt::format("total duration exceeds {} s", kMaxDuration));
 
   for (std::size_t i = 0; i < sc.faults.size(); ++i)
-    AGW_CHECK(validate_fault(fmt::format("fault[{}]", i), sc.faults[i]));
+    AGW_CHECK(validate_fault(fmt::format("faults[{}]", i), sc.faults[i]));
 
   double previous_end = 0.0;
   for (std::size_t i = 0; i < sc.sleep.size(); ++i) {

@@ -24,6 +24,8 @@ struct MagnetParams {
   double eccentricity_deg = 0.0;
   double eccentricity_phase_deg = 0.0;
   double mount_offset_deg = 0.0;  ///< field angle when the shaft is at 0°
+
+  friend bool operator==(const MagnetParams&, const MagnetParams&) = default;
 };
 
 /// The AMR bridges behind the AGC, as differential channels (ψ = 2θ, electrical angle):
@@ -47,6 +49,8 @@ struct BridgeParams {
   double noise_rms_v = 0.5e-3;  ///< Gaussian, per single-ended output, independent
   std::uint32_t adc_bits = 0;   ///< 0: no quantisation; else 1..24
   double adc_ref_v = 3.3;       ///< ADC full scale (code 2^bits ↔ adc_ref_v)
+
+  friend bool operator==(const BridgeParams&, const BridgeParams&) = default;
 };
 
 /// The two Hall latches. They see the field angle θ + misalignment; each has an angular
@@ -54,12 +58,16 @@ struct BridgeParams {
 struct HallParams {
   double misalignment_deg = 0.0;
   double hysteresis_deg = 0.0;
+
+  friend bool operator==(const HallParams&, const HallParams&) = default;
 };
 
 /// TMAG6181 quadrant counter (11 bit, two's complement). Absent on a TMAG6180.
 struct CounterParams {
   bool enabled = false;
   std::int32_t initial = 0;  ///< value at t = 0, in [−1024, 1023]
+
+  friend bool operator==(const CounterParams&, const CounterParams&) = default;
 };
 
 struct SensorParams {
@@ -67,6 +75,8 @@ struct SensorParams {
   BridgeParams bridge{};
   HallParams hall{};
   CounterParams counter{};
+
+  friend bool operator==(const SensorParams&, const SensorParams&) = default;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -77,6 +87,8 @@ struct SensorParams {
 struct ConstantSpeed {
   double duration_s = 1.0;
   double speed_dps = 360.0;
+
+  friend bool operator==(const ConstantSpeed&, const ConstantSpeed&) = default;
 };
 
 enum class SweepShape : std::uint8_t {
@@ -90,6 +102,8 @@ struct Sweep {
   double period_s = 8.0;
   double cycles = 1.0;
   SweepShape shape = SweepShape::kSine;
+
+  friend bool operator==(const Sweep&, const Sweep&) = default;
 };
 
 /// Smooth random motion (seeded): a sum of 8 sinusoids with random frequencies in
@@ -98,6 +112,8 @@ struct RandomMotion {
   double duration_s = 5.0;
   double max_speed_dps = 720.0;
   double bandwidth_hz = 1.0;
+
+  friend bool operator==(const RandomMotion&, const RandomMotion&) = default;
 };
 
 /// Stairs of held positions: `steps` times { move by step_deg in move_s (raised-cosine), hold
@@ -107,11 +123,15 @@ struct Stairs {
   double step_deg = 30.0;
   double hold_s = 0.5;
   double move_s = 0.1;
+
+  friend bool operator==(const Stairs&, const Stairs&) = default;
 };
 
 /// No motion.
 struct Hold {
   double duration_s = 1.0;
+
+  friend bool operator==(const Hold&, const Hold&) = default;
 };
 
 using MotionSegment = std::variant<ConstantSpeed, Sweep, RandomMotion, Stairs, Hold>;
@@ -122,6 +142,8 @@ struct MotionPlan {
   /// After the last segment: false → hold the final position; true → play the segments again
   /// (the position keeps accumulating, e.g. constant speed forever for the gateway demo).
   bool repeat = false;
+
+  friend bool operator==(const MotionPlan&, const MotionPlan&) = default;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -130,6 +152,8 @@ struct MotionPlan {
 /// AGC fault: both amplitudes are multiplied by `scale`.
 struct RadiusCollapse {
   double scale = 0.3;
+
+  friend bool operator==(const RadiusCollapse&, const RadiusCollapse&) = default;
 };
 
 /// Offset step plus ramp (from the fault start), added to the differential offsets.
@@ -138,6 +162,8 @@ struct OffsetFault {
   double cos_v = 0.0;
   double sin_v_per_s = 0.0;
   double cos_v_per_s = 0.0;
+
+  friend bool operator==(const OffsetFault&, const OffsetFault&) = default;
 };
 
 enum class HallLatch : std::uint8_t { kQ0 = 0, kQ1 = 1, kBoth = 2 };
@@ -153,12 +179,16 @@ struct HallFault {
   HallLatch latch = HallLatch::kQ0;
   bool stuck_value = false;
   double shift_deg = 90.0;
+
+  friend bool operator==(const HallFault&, const HallFault&) = default;
 };
 
 /// The four analog outputs repeat the last sample before the fault, bit for bit. The Hall
 /// bits keep working unless freeze_hall.
 struct StuckSignal {
   bool freeze_hall = false;
+
+  friend bool operator==(const StuckSignal&, const StuckSignal&) = default;
 };
 
 enum class Band : std::uint8_t { kLow = 0, kHigh = 1 };
@@ -167,6 +197,8 @@ enum class Band : std::uint8_t { kLow = 0, kHigh = 1 };
 /// simulator.hpp kDiagnosticBand*), noise still added.
 struct DiagnosticBandFault {
   Band band = Band::kLow;
+
+  friend bool operator==(const DiagnosticBandFault&, const DiagnosticBandFault&) = default;
 };
 
 enum class Output : std::uint8_t { kSinP = 0, kSinN = 1, kCosP = 2, kCosN = 3 };
@@ -176,6 +208,8 @@ enum class Rail : std::uint8_t { kLow = 0, kHigh = 1 };
 struct Saturation {
   Output output = Output::kSinP;
   Rail rail = Rail::kHigh;
+
+  friend bool operator==(const Saturation&, const Saturation&) = default;
 };
 
 using FaultAction = std::variant<RadiusCollapse, OffsetFault, HallFault, StuckSignal,
@@ -195,6 +229,8 @@ struct Fault {
   double start_s = 0.0;
   double end_s = 1.0;
   FaultAction action{};
+
+  friend bool operator==(const Fault&, const Fault&) = default;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -212,6 +248,8 @@ struct SleepWindow {
   double end_s = 1.0;
   SleepMode mode = SleepMode::kFixedInterval;
   double interval_s = 25.6e-3;  ///< kFixedInterval only
+
+  friend bool operator==(const SleepWindow&, const SleepWindow&) = default;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -225,10 +263,12 @@ struct Scenario {
   MotionPlan motion{};
   std::vector<Fault> faults;
   std::vector<SleepWindow> sleep;  ///< sorted, non-overlapping
+
+  friend bool operator==(const Scenario&, const Scenario&) = default;
 };
 
 /// Why a scenario cannot be simulated: `field` names the offending field as in the scenario
-/// file ("motion[2].duration_s", "bridge.adc_bits"), `message` says what is wrong.
+/// file ("motion.segments[2].duration_s", "bridge.adc_bits"), `message` says what is wrong.
 struct ScenarioError {
   std::string field;
   std::string message;

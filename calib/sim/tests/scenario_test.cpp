@@ -79,32 +79,32 @@ TEST(Validate, NamesTheOffendingField) {
       {"adc", [](Scenario& s) { s.sensor.bridge.adc_bits = 25; }, "bridge.adc_bits"},
       {"hysteresis", [](Scenario& s) { s.sensor.hall.hysteresis_deg = 50; }, "hall.hysteresis_deg"},
       {"counter", [](Scenario& s) { s.sensor.counter.initial = 1024; }, "counter.initial"},
-      {"no motion", [](Scenario& s) { s.motion.segments.clear(); }, "motion"},
+      {"no motion", [](Scenario& s) { s.motion.segments.clear(); }, "motion.segments"},
       {"duration",
        [](Scenario& s) {
          s.motion.segments = {ConstantSpeed{-1, 10}};
        },
-       "motion[0].duration_s"},
+       "motion.segments[0].duration_s"},
       {"period",
        [](Scenario& s) {
          s.motion.segments = {Hold{1}, Sweep{10, 0, 1}};
        },
-       "motion[1].period_s"},
+       "motion.segments[1].period_s"},
       {"steps",
        [](Scenario& s) {
          s.motion.segments = {Stairs{0, 1, 1, 1}};
        },
-       "motion[0].steps"},
+       "motion.segments[0].steps"},
       {"fault end",
        [](Scenario& s) {
          s.faults = {Fault{2, 1, StuckSignal{}}};
        },
-       "fault[0].end_s"},
+       "faults[0].end_s"},
       {"fault scale",
        [](Scenario& s) {
          s.faults = {Fault{1, 2, RadiusCollapse{-1}}};
        },
-       "fault[0].scale"},
+       "faults[0].scale"},
       {"sleep w/o counter",
        [](Scenario& s) {
          s.sensor.counter.enabled = false;
