@@ -9,28 +9,10 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <thread>
 #include <vector>
 
-// ---- counting allocator (whole test binary) -------------------------------------------------
-namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
+#include "counting_allocator.hpp"
 
 namespace agw::gateway::loop {
 namespace {
@@ -453,9 +435,9 @@ TEST(EventLoop, DispatchDoesNotAllocate) {
   ASSERT_FALSE(loop.handle_signals({SIGUSR1}, [&](int) {}));
   ASSERT_EQ(::raise(SIGUSR1), 0);
 
-  const std::uint64_t before = g_allocations.load();
+  const std::uint64_t before = testing::allocation_count();
   const std::error_code run_ec = loop.run();
-  const std::uint64_t after = g_allocations.load();
+  const std::uint64_t after = testing::allocation_count();
   ASSERT_FALSE(run_ec);
   EXPECT_EQ(after - before, 0u) << "allocations while dispatching timers, fds and signals";
   EXPECT_EQ(ticks, 50u);
