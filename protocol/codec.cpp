@@ -157,7 +157,22 @@ const dbc::AttributeValue* find_attribute(const dbc::Signal& s, std::string_view
   return nullptr;
 }
 
+template <typename Object>
+std::string_view long_symbol(const Object& object, std::string_view attribute) noexcept {
+  for (const dbc::Attribute& a : object.attributes)
+    if (a.name == attribute)
+      if (const auto* s = std::get_if<std::string>(&a.value); s && !s->empty()) return *s;
+  return object.name;
+}
+
 }  // namespace
+
+std::string_view display_name(const dbc::Signal& signal) noexcept {
+  return long_symbol(signal, "SystemSignalLongSymbol");
+}
+std::string_view display_name(const dbc::Message& message) noexcept {
+  return long_symbol(message, "SystemMessageLongSymbol");
+}
 
 // ============================================================================================
 // Building
@@ -274,10 +289,12 @@ std::expected<MessageCodec, CodecError> MessageCodec::build(const dbc::Message& 
   }
 
   // --- multiplexing ---
+  // An `M` signal that SG_MUL_VAL_ lists as switched is a cascaded switch (cantools writes mNM
+  // that way); the implicit switch of plain `mN` signals is the one `M` that is not switched.
   std::uint16_t single_switch = kNoSignal;
   int plain_switches = 0;
   for (std::uint16_t i = 0; i < count; ++i) {
-    if (signals[i].mux_role == dbc::MuxRole::kMultiplexor) {
+    if (signals[i].mux_role == dbc::MuxRole::kMultiplexor && signals[i].extended_mux.empty()) {
       ++plain_switches;
       single_switch = i;
     }
@@ -294,8 +311,9 @@ std::expected<MessageCodec, CodecError> MessageCodec::build(const dbc::Message& 
     const dbc::Signal& s = signals[i];
     SignalPlan& p = codec.plans_[i];
     const bool muxed = s.mux_role == dbc::MuxRole::kMultiplexed ||
-                       s.mux_role == dbc::MuxRole::kMultiplexedMultiplexor;
-    if (!muxed) continue;
+                       s.mux_role == dbc::MuxRole::kMultiplexedMultiplexor ||
+                       (s.mux_role == dbc::MuxRole::kMultiplexor && !s.extended_mux.empty());
+    if (!muxed) continue;  // SG_MUL_VAL_ on a plain signal is ignored, as cantools does
     p.ranges_begin = static_cast<std::uint32_t>(codec.mux_ranges_.size());
     if (!s.extended_mux.empty()) {
       const std::string& switch_name = s.extended_mux.front().switch_name;
@@ -352,6 +370,9 @@ std::expected<SignalHandle, CodecError> MessageCodec::find_signal(
     std::string_view name) const noexcept {
   for (std::size_t i = 0; i < message_.signals.size(); ++i)
     if (message_.signals[i].name == name) return SignalHandle(static_cast<std::uint16_t>(i));
+  for (std::size_t i = 0; i < message_.signals.size(); ++i)
+    if (display_name(message_.signals[i]) == name)
+      return SignalHandle(static_cast<std::uint16_t>(i));
   return std::unexpected(CodecError{CodecErrc::kUnknownSignal});
 }
 
@@ -717,7 +738,7 @@ std::vector<std::uint32_t> MessageCodec::signal_bits(SignalHandle handle) const 
 
 std::string MessageCodec::describe(const CodecError& error) const {
   if (error.signal < message_.signals.size())
-    return fmt::format("signal '{}': {}", message_.signals[error.signal].name,
+    return fmt::format("signal '{}': {}", display_name(message_.signals[error.signal]),
                        to_string(error.code));
   return std::string(to_string(error.code));
 }
@@ -759,6 +780,8 @@ const MessageCodec* DatabaseCodec::find(std::uint32_t id, bool extended) const n
 const MessageCodec* DatabaseCodec::find(std::string_view name) const noexcept {
   for (const MessageCodec& c : codecs_)
     if (c.message().name == name) return &c;
+  for (const MessageCodec& c : codecs_)
+    if (display_name(c.message()) == name) return &c;
   return nullptr;
 }
 

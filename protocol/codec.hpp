@@ -17,8 +17,9 @@
 //    RangePolicy::kClamp → the nearest limit is written and EncodeStatus::kClamped returned.
 //  * Multiplexing: `mN` signals are switched by the message's single `M` signal; SG_MUL_VAL_
 //    (extended multiplexing) names the switch and value ranges explicitly and replaces N; `mNM`
-//    switches cascade. A switch value is its raw integer value. A multiplexed signal is read and
-//    written only when its switches select it (kInactiveSignal otherwise): encode switches first.
+//    switches cascade (an `M` signal that SG_MUL_VAL_ lists as switched counts as `mNM`). A switch
+//    value is its raw integer value. A multiplexed signal is read and written only when its
+//    switches select it (kInactiveSignal otherwise): encode switches first.
 //  * decode() of a whole frame (allocates; for tools) returns the active signals in DBC order;
 //    a switch value that selects no signal is reported in unused_mux_values, not decoded as
 //    garbage; active signals that share bits make the frame ambiguous (kOverlappingSignals).
@@ -109,6 +110,12 @@ struct EncodeReport {
   std::vector<SignalHandle> clamped;    ///< values clamped to their range (RangePolicy::kClamp)
   std::vector<SignalHandle> defaulted;  ///< signals that took their start value
 };
+
+/// The name people and cantools use: the CANdb++ long name (SystemSignalLongSymbol /
+/// SystemMessageLongSymbol attribute, for names over 32 characters) when present, else the
+/// DBC name. find_signal() and DatabaseCodec::find() accept both.
+[[nodiscard]] std::string_view display_name(const dbc::Signal& signal) noexcept;
+[[nodiscard]] std::string_view display_name(const dbc::Message& message) noexcept;
 
 namespace detail {
 /// Precomputed placement and scaling of one signal (internal; public only for inlining).
