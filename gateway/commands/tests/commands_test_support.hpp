@@ -1,0 +1,187 @@
+// Test support for the command state machine: a scripted engine, a recording sink, a job runner
+// that runs jobs only when told, and a fixture that drives the machine into each state.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <deque>
+#include <functional>
+#include <vector>
+
+#include "gateway/commands/command_state_machine.hpp"
+#include "gateway/security/tests/security_test_support.hpp"
+#include "gateway/store/tests/store_test_support.hpp"
+
+namespace agw::gateway::test {
+
+struct EngineCalls {
+  int begin = 0, stop = 0, add_point = 0, fit = 0;
+  friend bool operator==(const EngineCalls&, const EngineCalls&) = default;
+};
+
+/// Progress and outcomes are set by the test; calls are counted.
+class FakeEngine final : public CalibrationEngine {
+ public:
+  EngineCalls calls;
+  CollectionPlan plan{};
+  calib::Calibration began_with{};
+  std::vector<std::pair<double, SampleObservation>> points;
+  std::atomic<long> fed{0};
+  std::atomic<bool> accepting{false};
+  CollectionProgress next_progress{};
+  std::expected<void, PointError> point_result{};
+  std::expected<FitOutcome, FitFailure> fit_result = default_outcome();
+
+  static FitOutcome default_outcome() {
+    FitOutcome o;
+    o.calibration = sample_calibration(0.5);
+    o.calibration.zero_offset_deg = 0.0;
+    o.figures.set(ResultIndex::kMethod, 0);
+    o.figures.set(ResultIndex::kSampleCount, 20000);
+    o.figures.set(ResultIndex::kRmsRadialResidualMv, 0.5);
+    return o;
+  }
+
+  void begin(const CollectionPlan& p, const calib::Calibration& in_effect) noexcept override {
+    ++calls.begin;
+    plan = p;
+    began_with = in_effect;
+    points.clear();
+    next_progress = {};
+    accepting = true;
+  }
+  void stop() noexcept override {
+    ++calls.stop;
+    accepting = false;
+  }
+  std::expected<void, PointError> add_point(double reference_deg,
+                                            const SampleObservation& at) noexcept override {
+    ++calls.add_point;
+    if (point_result) {
+      points.emplace_back(reference_deg, at);
+      next_progress.points = static_cast<std::uint16_t>(points.size());
+    }
+    return point_result;
+  }
+  [[nodiscard]] CollectionProgress progress() const noexcept override { return next_progress; }
+  void feed(const calib::Sample&) noexcept override {
+    if (accepting) ++fed;
+  }
+  [[nodiscard]] std::expected<FitOutcome, FitFailure> fit() override {
+    ++calls.fit;
+    return fit_result;
+  }
+};
+
+class RecordingSink final : public ResponseSink {
+ public:
+  std::vector<Response> responses;
+  void send(const Response& r) noexcept override { responses.push_back(r); }
+};
+
+class ManualJobRunner final : public JobRunner {
+ public:
+  std::deque<std::function<void()>> jobs;
+  void submit(std::function<void()> job) override { jobs.push_back(std::move(job)); }
+  void run_all() {
+    while (!jobs.empty()) {
+      auto job = std::move(jobs.front());
+      jobs.pop_front();
+      job();
+    }
+  }
+};
+
+/// The stored calibration the fixture starts from (a valid file, generation 1).
+inline calib::Calibration stored_calibration() {
+  return sample_calibration(0.25);
+}
+
+class MachineFixture : public ::testing::Test {
+ protected:
+  MachineFixture() {
+    PosixFileSystem real;
+    CalibrationStore writer(dir_.file("cal.json"), real);
+    EXPECT_TRUE(writer.save(stored_calibration()));
+    initial_ = store_.load();
+    EXPECT_EQ(initial_.status, LoadStatus::kLoaded) << initial_.message;
+    make_machine();
+  }
+
+  void make_machine(bool secured = true) {
+    machine_.reset();
+    security_ =
+        std::make_unique<SecuritySession>(secured ? SecuritySession(test_secret(), clock_, random_)
+                                                  : SecuritySession::disabled(clock_, random_));
+    machine_ = std::make_unique<CommandStateMachine>(engine_, store_, *security_, jobs_, sink_,
+                                                     clock_, initial_, config());
+    sample_tick();
+  }
+  virtual CommandMachineConfig config() {
+    CommandMachineConfig c;
+    c.log = [this](std::string_view line) { log_.emplace_back(line); };
+    return c;
+  }
+
+  /// One sample through the sampling side: takes a new calibration, observes the position.
+  void sample_tick(double angle_deg = 100.0, double measured_deg = 200.0, bool valid = true) {
+    (void)machine_->take_calibration();
+    machine_->observe(calib::Sample{}, angle_deg, measured_deg, valid);
+  }
+
+  /// Sends a command and returns the single response it caused (also running a deferred
+  /// SAVE's job). Fails the test unless exactly one response came.
+  Response send(const Command& c) {
+    const std::size_t before = sink_.responses.size();
+    machine_->handle(c);
+    if (std::holds_alternative<Save>(c) && sink_.responses.size() == before) finish_jobs();
+    EXPECT_EQ(sink_.responses.size(), before + 1) << "exactly one response per command";
+    return sink_.responses.empty() ? Response{} : sink_.responses.back();
+  }
+  void finish_jobs() {
+    jobs_.run_all();
+    machine_->poll();
+  }
+  void unlock() {
+    const Response seed = send(RequestSeed{});
+    ASSERT_EQ(seed.result, Result::kAck);
+    const std::uint32_t s = std::get<SeedPayload>(seed.payload).seed;
+    ASSERT_EQ(send(SendKey{compute_key(test_secret(), s)}).result, Result::kAck);
+    ASSERT_EQ(machine_->security_state(), SecurityState::kUnlocked);
+  }
+  void start(Method method = Method::kEllipse, std::uint8_t revolutions = 3) {
+    ASSERT_EQ(send(StartCalibration{method, revolutions, 0}).result, Result::kAck);
+    ASSERT_EQ(machine_->state(), CalState::kCollecting);
+  }
+  /// Drives the machine (unlocked) into `state`.
+  void reach(CalState state, Method method = Method::kEllipse) {
+    unlock();
+    if (state == CalState::kIdle) return;
+    start(method);
+    if (state == CalState::kCollecting) return;
+    ASSERT_EQ(send(Finish{}).result, Result::kAck);
+    ASSERT_EQ(machine_->state(), CalState::kFitting);
+    if (state == CalState::kFitting) return;
+    finish_jobs();
+    ASSERT_EQ(machine_->state(), CalState::kFitted);
+    if (state == CalState::kFitted) return;
+    ASSERT_EQ(send(Save{}).result, Result::kAck);
+    ASSERT_EQ(machine_->state(), CalState::kSaved);
+  }
+
+  ManualClock clock_;
+  ScriptedRandom random_;
+  TempDir dir_;
+  FaultInjectingFileSystem fs_;
+  CalibrationStore store_{dir_.file("cal.json"), fs_};
+  LoadResult initial_;
+  FakeEngine engine_;
+  ManualJobRunner jobs_;
+  RecordingSink sink_;
+  std::vector<std::string> log_;
+  std::unique_ptr<SecuritySession> security_;
+  std::unique_ptr<CommandStateMachine> machine_;
+};
+
+}  // namespace agw::gateway::test
