@@ -505,7 +505,8 @@ std::expected<std::size_t, std::error_code> HwSource::read_buffered(std::span<ca
   const std::size_t rec = iio_.record_bytes();
   const std::size_t max_records = std::min<std::size_t>(out.size(), cfg_.read_block_records);
   std::size_t got = 0;
-  if (max_records > 0 && max_records * rec > rem_) {
+  const bool reading = max_records > 0 && max_records * rec > rem_;
+  if (reading) {
     const ssize_t n = ::read(iio_.fd(), buf_.data() + rem_, max_records * rec - rem_);
     if (n < 0) {
       const int e = errno;
@@ -525,7 +526,7 @@ std::expected<std::size_t, std::error_code> HwSource::read_buffered(std::span<ca
   }
   if (got > 0) {
     last_data_ns_ = now_ns;
-  } else if (now_ns - last_data_ns_ > cfg_.data_timeout.count()) {
+  } else if (reading && now_ns - last_data_ns_ > cfg_.data_timeout.count()) {
     drain_gpio();
     const HwErrc why = iio_.present() ? HwErrc::kDataTimeout : HwErrc::kDeviceLost;
     return std::unexpected(lose(now_ns, make_error_code(why)));

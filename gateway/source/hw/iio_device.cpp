@@ -446,6 +446,18 @@ std::error_code IioDevice::setup_buffered(const HwSourceConfig& cfg, std::string
       return ec == std::errc::no_such_file_or_directory ? make_error_code(HwErrc::kAttributeMissing)
                                                         : ec;
     }
+    // The kernel accepts an unknown name silently when no trigger is set (oldtrig == NULL ==
+    // the lookup result): read it back.
+    std::array<char, 64> buf{};
+    auto now_set = dir_.read_text("trigger/current_trigger", buf);
+    if (!now_set || *now_set != cfg.trigger) {
+      say(what,
+          "hw: trigger '{}' not found: {}/trigger/current_trigger reads '{}' after writing it "
+          "(list triggers: {}/trigger*/name)",
+          cfg.trigger, dir_path_.view(), now_set ? *now_set : std::string_view("?"),
+          cfg.sysfs_root);
+      return HwErrc::kDeviceNotFound;
+    }
   }
   if (cfg.sampling_frequency_hz > 0.0) {
     if (auto ec = set_sampling_frequency(cfg, what)) return ec;
