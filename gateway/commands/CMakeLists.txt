@@ -3,13 +3,14 @@
 add_library(agw_gateway_commands STATIC
   src/command_types.cpp
   src/command_state_machine.cpp
+  src/command_frames.cpp
   src/job_runner.cpp
   src/parameters.cpp)
 target_link_libraries(agw_gateway_commands
-  PUBLIC agw_warnings agw_gateway_store agw_gateway_security Threads::Threads
+  PUBLIC agw_warnings agw_gateway_store agw_gateway_security agw_protocol Threads::Threads
   PRIVATE fmt::fmt)
 
 agw_add_gtest(agw_gateway_commands_tests
   SOURCES tests/state_table_test.cpp tests/command_machine_test.cpp tests/parameters_test.cpp
-          tests/triple_buffer_test.cpp
-  LIBS agw_gateway_commands OpenSSL::Crypto)
+          tests/triple_buffer_test.cpp tests/command_frames_test.cpp
+  LIBS agw_gateway_commands agw_dbc OpenSSL::Crypto)

@@ -1,0 +1,313 @@
+// CommandFrameCodec: CalCommand/CalResponse by name through protocol::MessageCodec.
+#include "gateway/commands/command_frames.hpp"
+
+#include <fmt/format.h>
+
+#include <bit>
+#include <cmath>
+#include <utility>
+
+namespace agw::gateway {
+namespace {
+
+using protocol::MessageCodec;
+using protocol::SignalHandle;
+
+struct NamedValue {
+  std::string name;
+  std::uint64_t value;
+};
+
+std::vector<NamedValue> command_names(bool response) {
+  std::vector<NamedValue> v;
+  for (unsigned c = 1; c <= 12; ++c)
+    v.push_back({std::string(to_string(static_cast<CommandCode>(c))), c});
+  if (response) {
+    v.push_back({"CALIBRATION_PROGRESS", 240});
+    v.push_back({"CALIBRATION_RESULT", 241});
+  }
+  return v;
+}
+
+std::vector<NamedValue> result_names() {
+  std::vector<NamedValue> v;
+  for (unsigned r = 0; r <= 13; ++r)
+    v.push_back({std::string(to_string(static_cast<Result>(r))), r});
+  return v;
+}
+
+std::vector<NamedValue> cal_state_names() {
+  std::vector<NamedValue> v;
+  for (unsigned s = 0; s <= 4; ++s)
+    v.push_back({std::string(to_string(static_cast<CalState>(s))), s});
+  return v;
+}
+
+std::vector<NamedValue> security_state_names() {
+  std::vector<NamedValue> v;
+  for (unsigned s = 0; s <= 3; ++s)
+    v.push_back({std::string(to_string(static_cast<SecurityState>(s))), s});
+  return v;
+}
+
+std::vector<NamedValue> parameter_names() {
+  std::vector<NamedValue> v = {
+      {"CAL_VALID", 0},        {"OFFSET_SIN_MV", 1},    {"OFFSET_COS_MV", 2},
+      {"AMPLITUDE_SIN_MV", 3}, {"AMPLITUDE_COS_MV", 4}, {"BETA_DEG", 5},
+      {"ZERO_OFFSET_DEG", 6},  {"DIRECTION", 7},        {"MECHANICAL_KIND", 8},
+      {"HARMONIC_COUNT", 9},   {"TABLE_COUNT", 10},     {"STORE_GENERATION", 11}};
+  for (unsigned i = 0; i < kHarmonicParameterCount; ++i) {
+    v.push_back({fmt::format("HARMONIC_ORDER_{}", i), 32 + i});
+    v.push_back({fmt::format("HARMONIC_COS_DEG_{}", i), 48 + i});
+    v.push_back({fmt::format("HARMONIC_SIN_DEG_{}", i), 64 + i});
+  }
+  return v;
+}
+
+std::vector<NamedValue> result_index_names() {
+  return {{"METHOD", 0},
+          {"SAMPLE_COUNT", 1},
+          {"ARC_COVERAGE_DEG", 2},
+          {"RMS_RADIAL_RESIDUAL_MV", 3},
+          {"OFFSET_SIN_MV", 4},
+          {"OFFSET_COS_MV", 5},
+          {"AMPLITUDE_RATIO", 6},
+          {"BETA_DEG", 7},
+          {"RMS_ANGLE_RESIDUAL_DEG", 8},
+          {"PEAK_ANGLE_RESIDUAL_DEG", 9},
+          {"POINT_COUNT", 10}};
+}
+
+/// Finds signals and checks value tables, collecting the first problem.
+class Binder {
+ public:
+  explicit Binder(const MessageCodec& codec) : codec_(codec) {}
+
+  SignalHandle signal(std::string_view name) {
+    const auto h = codec_.find_signal(name);
+    if (!h) {
+      fail(fmt::format("message {} has no signal {}", codec_.message().name, name));
+      return {};
+    }
+    return *h;
+  }
+  void values(SignalHandle h, const std::vector<NamedValue>& expected) {
+    if (!h.valid()) return;
+    for (const NamedValue& nv : expected) {
+      const auto raw = codec_.find_choice(h, nv.name);
+      if (!raw) {
+        fail(fmt::format("{}.{}: value table has no \"{}\"", codec_.message().name,
+                         codec_.signal(h).name, nv.name));
+      } else if (*raw != nv.value) {
+        fail(fmt::format("{}.{}: \"{}\" is {} in the DBC, this build implements it as {}",
+                         codec_.message().name, codec_.signal(h).name, nv.name, *raw, nv.value));
+      }
+    }
+  }
+  void fail(std::string what) {
+    if (error_.empty()) error_ = std::move(what);
+  }
+  [[nodiscard]] const std::string& error() const { return error_; }
+
+ private:
+  const MessageCodec& codec_;
+  std::string error_;
+};
+
+const protocol::dbc::Message* find_message(const protocol::dbc::Database& db,
+                                           std::string_view name) {
+  for (const auto& m : db.messages)
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
+}  // namespace
+
+std::expected<CommandFrameCodec, std::string> CommandFrameCodec::create(
+    const protocol::dbc::Database& database) {
+  const auto* command = find_message(database, "CalCommand");
+  const auto* response = find_message(database, "CalResponse");
+  if (command == nullptr) return std::unexpected(std::string("DBC has no message CalCommand"));
+  if (response == nullptr) return std::unexpected(std::string("DBC has no message CalResponse"));
+  if (command->size != kCalCommandLength || response->size != kCalCommandLength) {
+    return std::unexpected(fmt::format("CalCommand and CalResponse must be {} bytes (DBC: {}, {})",
+                                       kCalCommandLength, command->size, response->size));
+  }
+  auto command_codec = MessageCodec::build(*command);
+  if (!command_codec)
+    return std::unexpected(fmt::format("CalCommand: {}", "codec cannot be built"));
+  auto response_codec = MessageCodec::build(*response);
+  if (!response_codec)
+    return std::unexpected(fmt::format("CalResponse: {}", "codec cannot be built"));
+
+  CommandFrameCodec c(std::move(*command_codec), std::move(*response_codec));
+  c.command_id_ = command->id;
+  c.command_extended_ = command->extended;
+  c.response_id_ = response->id;
+  c.response_extended_ = response->extended;
+
+  Binder in(c.command_codec_);
+  c.in_ = {in.signal("Command"),        in.signal("Method"),         in.signal("Revolutions"),
+           in.signal("HarmonicOrders"), in.signal("ReferenceAngle"), in.signal("ZeroAngle"),
+           in.signal("Direction"),      in.signal("ParameterIndex"), in.signal("Key")};
+  in.values(c.in_.command, command_names(false));
+  in.values(c.in_.method, {{"ELLIPSE", 0}, {"HARMONIC_CONSTANT_SPEED", 1}, {"MULTIPOINT", 2}});
+  in.values(c.in_.direction, {{"CCW", 0}, {"CW", 1}});
+  in.values(c.in_.parameter_index, parameter_names());
+  if (!in.error().empty()) return std::unexpected(in.error());
+
+  Binder out(c.response_codec_);
+  c.out_ = {out.signal("Command"),
+            out.signal("Result"),
+            out.signal("CalState"),
+            out.signal("SecurityState"),
+            out.signal("ParameterIndex"),
+            out.signal("ParameterValue"),
+            out.signal("Seed"),
+            out.signal("Progress"),
+            out.signal("CollectedRevolutions"),
+            out.signal("CollectedPoints"),
+            out.signal("ResultIndex"),
+            out.signal("ResultValue")};
+  out.values(c.out_.command, command_names(true));
+  out.values(c.out_.result, result_names());
+  out.values(c.out_.cal_state, cal_state_names());
+  out.values(c.out_.security_state, security_state_names());
+  out.values(c.out_.parameter_index, parameter_names());
+  out.values(c.out_.result_index, result_index_names());
+  if (!out.error().empty()) return std::unexpected(out.error());
+  return c;
+}
+
+std::expected<std::uint64_t, Result> CommandFrameCodec::argument(
+    SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
+  const auto raw = command_codec_.decode_raw(handle, payload);
+  if (!raw) return std::unexpected(Result::kNackBadArgument);
+  const protocol::dbc::Signal& s = command_codec_.signal(handle);
+  if (!s.choices.empty() && command_codec_.choice_text(handle, *raw) == nullptr)
+    return std::unexpected(Result::kNackBadArgument);
+  if (s.minimum != 0.0 || s.maximum != 0.0) {
+    // Half a raw step of slack: 359.99 written as 35999 · 0.01 is in range.
+    const double slack = std::abs(s.factor) / 2.0;
+    const double v = command_codec_.to_physical(handle, *raw);
+    if (!(v >= s.minimum - slack && v <= s.maximum + slack))
+      return std::unexpected(Result::kNackBadArgument);
+  }
+  return *raw;
+}
+
+std::expected<Command, FrameRejection> CommandFrameCodec::decode(
+    const protocol::CanFrame& frame) const noexcept {
+  if (frame.error || frame.remote || frame.id != command_id_ || frame.extended != command_extended_)
+    return std::unexpected(FrameRejection{false, 0, Result::kAck});
+  const std::size_t max_len = frame.fd ? protocol::kFdMaxLen : protocol::kClassicMaxLen;
+  const std::size_t len = std::min<std::size_t>(frame.len, max_len);
+  const std::uint8_t first = len > 0 ? frame.data[0] : 0;
+  if (frame.len != kCalCommandLength)
+    return std::unexpected(FrameRejection{true, first, Result::kNackBadLength});
+  const std::span<const std::uint8_t> payload(frame.data.data(), kCalCommandLength);
+
+  const auto code = command_codec_.decode_raw(in_.command, payload);
+  if (!code || *code < 1 || *code > 12)
+    return std::unexpected(FrameRejection{true, first, Result::kNackUnknownCommand});
+  const auto bad = [&](Result r) { return std::unexpected(FrameRejection{true, first, r}); };
+
+  switch (static_cast<CommandCode>(*code)) {
+    case CommandCode::kStartCalibration: {
+      const auto method = argument(in_.method, payload);
+      const auto revolutions = argument(in_.revolutions, payload);
+      const auto orders = argument(in_.harmonic_orders, payload);
+      if (!method) return bad(method.error());
+      if (!revolutions) return bad(revolutions.error());
+      if (!orders) return bad(orders.error());
+      return StartCalibration{static_cast<Method>(*method), static_cast<std::uint8_t>(*revolutions),
+                              static_cast<std::uint16_t>(*orders)};
+    }
+    case CommandCode::kAbort:
+      return Abort{};
+    case CommandCode::kAddPoint: {
+      const auto angle = argument(in_.reference_angle, payload);
+      if (!angle) return bad(angle.error());
+      return AddPoint{command_codec_.to_physical(in_.reference_angle, *angle)};
+    }
+    case CommandCode::kFinish:
+      return Finish{};
+    case CommandCode::kSave:
+      return Save{};
+    case CommandCode::kLoad:
+      return Load{};
+    case CommandCode::kResetDefaults:
+      return ResetDefaults{};
+    case CommandCode::kSetZero: {
+      const auto angle = argument(in_.zero_angle, payload);
+      if (!angle) return bad(angle.error());
+      return SetZero{command_codec_.to_physical(in_.zero_angle, *angle)};
+    }
+    case CommandCode::kSetDirection: {
+      const auto direction = argument(in_.direction, payload);
+      if (!direction) return bad(direction.error());
+      return SetDirection{static_cast<Direction>(*direction)};
+    }
+    case CommandCode::kReadParameter: {
+      const auto index = argument(in_.parameter_index, payload);
+      if (!index) return bad(index.error());
+      return ReadParameter{static_cast<std::uint8_t>(*index)};
+    }
+    case CommandCode::kRequestSeed:
+      return RequestSeed{};
+    case CommandCode::kSendKey: {
+      const auto key = argument(in_.key, payload);
+      if (!key) return bad(key.error());
+      return SendKey{static_cast<std::uint32_t>(*key)};
+    }
+    case CommandCode::kCalibrationProgress:
+    case CommandCode::kCalibrationResult:
+      break;
+  }
+  return std::unexpected(FrameRejection{true, first, Result::kNackUnknownCommand});
+}
+
+protocol::CanFrame CommandFrameCodec::encode(const Response& r) const noexcept {
+  protocol::CanFrame frame;
+  frame.id = response_id_;
+  frame.extended = response_extended_;
+  frame.len = kCalCommandLength;
+  const std::span<std::uint8_t> payload(frame.data.data(), kCalCommandLength);
+  constexpr auto kClamp = protocol::RangePolicy::kClamp;
+  const auto& codec = response_codec_;
+  // Multiplexor first: the multiplexed signals are written only when it selects them. Results of
+  // the integer writes are ignored: every value is in range or clamped by construction.
+  (void)codec.encode_raw(out_.command, r.command, payload, kClamp);
+  (void)codec.encode_raw(out_.result, static_cast<std::uint64_t>(r.result), payload, kClamp);
+  (void)codec.encode_raw(out_.cal_state, static_cast<std::uint64_t>(r.cal_state), payload, kClamp);
+  (void)codec.encode_raw(out_.security_state, static_cast<std::uint64_t>(r.security_state), payload,
+                         kClamp);
+  if (const auto* p = std::get_if<ParameterPayload>(&r.payload)) {
+    (void)codec.encode_raw(out_.parameter_index, p->index, payload, kClamp);
+    (void)codec.encode_raw(out_.parameter_value, std::bit_cast<std::uint32_t>(p->value), payload);
+  } else if (const auto* s = std::get_if<SeedPayload>(&r.payload)) {
+    (void)codec.encode_raw(out_.seed, s->seed, payload, kClamp);
+  } else if (const auto* g = std::get_if<ProgressPayload>(&r.payload)) {
+    (void)codec.encode_raw(out_.progress, g->percent, payload, kClamp);
+    const double revolutions = std::isfinite(g->revolutions) ? g->revolutions : 0.0;
+    (void)codec.encode_physical(out_.collected_revolutions, revolutions, payload, kClamp);
+    (void)codec.encode_raw(out_.collected_points, g->points, payload, kClamp);
+  } else if (const auto* f = std::get_if<ResultPayload>(&r.payload)) {
+    (void)codec.encode_raw(out_.result_index, static_cast<std::uint64_t>(f->index), payload,
+                           kClamp);
+    (void)codec.encode_raw(out_.result_value, std::bit_cast<std::uint32_t>(f->value), payload);
+  }
+  return frame;
+}
+
+void dispatch_frame(const CommandFrameCodec& codec, CommandStateMachine& machine,
+                    const protocol::CanFrame& frame) {
+  auto command = codec.decode(frame);
+  if (command) {
+    machine.handle(*command);
+  } else if (command.error().answer) {
+    machine.reject(command.error().command, command.error().nack);
+  }
+}
+
+}  // namespace agw::gateway

@@ -1,0 +1,330 @@
+// CommandFrameCodec on the project's DBC (dbc/angle_gateway.dbc): every wrong length for every
+// command, unknown commands, out-of-range arguments → the NACK and no change; byte layouts of
+// Seed/Key as the DBC comments state; responses round-trip through the codec; contract checks.
+#include "gateway/commands/command_frames.hpp"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <fstream>
+#include <sstream>
+
+#include "gateway/commands/tests/commands_test_support.hpp"
+#include "protocol/dbc/parser.hpp"
+
+namespace agw::gateway {
+namespace {
+
+std::string dbc_text() {
+  std::ifstream in(std::string(AGW_SOURCE_DIR) + "/dbc/angle_gateway.dbc");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::expected<CommandFrameCodec, std::string> codec_from(
+    const std::string& text, protocol::dbc::Mode mode = protocol::dbc::Mode::kStrict) {
+  protocol::dbc::ParseOptions options;
+  options.mode = mode;
+  options.file_name = "angle_gateway.dbc";
+  auto parsed = protocol::dbc::parse(text, options);
+  if (!parsed.ok()) return std::unexpected(std::string("parse failed"));
+  return CommandFrameCodec::create(*parsed.database);
+}
+
+const CommandFrameCodec& codec() {
+  static const CommandFrameCodec c = [] {
+    auto r = codec_from(dbc_text());
+    if (!r) {
+      ADD_FAILURE() << r.error();
+      std::abort();
+    }
+    return std::move(*r);
+  }();
+  return c;
+}
+
+protocol::CanFrame frame(std::initializer_list<std::uint8_t> bytes, std::uint8_t len = 8) {
+  protocol::CanFrame f;
+  f.id = 0x6F0;
+  f.len = len;
+  std::size_t i = 0;
+  for (const std::uint8_t b : bytes)
+    f.data[i++] = b;
+  return f;
+}
+
+TEST(CommandFrames, IdsFromTheDbc) {
+  EXPECT_EQ(codec().command_id(), 1776u);
+  EXPECT_FALSE(codec().command_extended());
+  EXPECT_EQ(codec().response_id(), 1784u);
+}
+
+TEST(CommandFrames, DecodesEveryCommand) {
+  const auto d = [](std::initializer_list<std::uint8_t> b) {
+    auto c = codec().decode(frame(b));
+    EXPECT_TRUE(c) << "command " << int(*b.begin());
+    return c.value_or(Command{Abort{}});
+  };
+  const auto start = std::get<StartCalibration>(d({1, 1, 12, 0x03, 0x80}));
+  EXPECT_EQ(start.method, Method::kHarmonicConstantSpeed);
+  EXPECT_EQ(start.revolutions, 12);
+  EXPECT_EQ(start.harmonic_orders, 0x8003);
+  EXPECT_TRUE(std::holds_alternative<Abort>(d({2})));
+  // ReferenceAngle 0.01 deg, Intel: 0x8CA0 = 36000 would be 360.00; 0x8C9F = 35999 → 359.99.
+  EXPECT_NEAR(std::get<AddPoint>(d({3, 0x9F, 0x8C})).reference_deg, 359.99, 1e-9);
+  EXPECT_TRUE(std::holds_alternative<Finish>(d({4})));
+  EXPECT_TRUE(std::holds_alternative<Save>(d({5})));
+  EXPECT_TRUE(std::holds_alternative<Load>(d({6})));
+  EXPECT_TRUE(std::holds_alternative<ResetDefaults>(d({7})));
+  EXPECT_NEAR(std::get<SetZero>(d({8, 0x10, 0x27})).zero_angle_deg, 100.0, 1e-9);
+  EXPECT_EQ(std::get<SetDirection>(d({9, 1})).direction, Direction::kCw);
+  EXPECT_EQ(std::get<ReadParameter>(d({10, 64})).index, 64);
+  EXPECT_TRUE(std::holds_alternative<RequestSeed>(d({11})));
+  // Key: big-endian in bytes 1..4 (DBC comment: byte 1 first).
+  EXPECT_EQ(std::get<SendKey>(d({12, 0x8d, 0x49, 0xe5, 0xce})).key, 0x8d49e5ceu);
+}
+
+TEST(CommandFrames, EveryWrongLengthOfEveryCommand) {
+  for (unsigned code = 1; code <= 12; ++code) {
+    for (unsigned len = 0; len <= 15; ++len) {
+      if (len == 8) continue;
+      auto f = frame({static_cast<std::uint8_t>(code)}, static_cast<std::uint8_t>(len));
+      const auto r = codec().decode(f);
+      ASSERT_FALSE(r) << code << "/" << len;
+      EXPECT_EQ(r.error(), (FrameRejection{true, static_cast<std::uint8_t>(len ? code : 0),
+                                           Result::kNackBadLength}))
+          << "command " << code << " length " << len;
+    }
+    for (const unsigned len : {12u, 16u, 20u, 24u, 32u, 48u, 64u}) {  // CAN FD lengths
+      auto f = frame({static_cast<std::uint8_t>(code)}, static_cast<std::uint8_t>(len));
+      f.fd = true;
+      const auto r = codec().decode(f);
+      ASSERT_FALSE(r);
+      EXPECT_EQ(r.error().nack, Result::kNackBadLength) << "FD length " << len;
+      EXPECT_EQ(r.error().command, code);
+    }
+    auto fd8 = frame({static_cast<std::uint8_t>(code)});
+    fd8.fd = true;
+    EXPECT_TRUE(codec().decode(fd8)) << "an 8-byte FD frame is 8 bytes";
+  }
+}
+
+TEST(CommandFrames, UnknownCommands) {
+  for (unsigned code = 0; code <= 255; ++code) {
+    if (code >= 1 && code <= 12) continue;
+    const auto r = codec().decode(frame({static_cast<std::uint8_t>(code)}));
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error(),
+              (FrameRejection{true, static_cast<std::uint8_t>(code), Result::kNackUnknownCommand}))
+        << code;
+  }
+}
+
+TEST(CommandFrames, OutOfRangeAndUndefinedArguments) {
+  const auto bad = [](std::initializer_list<std::uint8_t> b) {
+    const auto r = codec().decode(frame(b));
+    EXPECT_FALSE(r) << "command " << int(*b.begin()) << " arg " << int(*(b.begin() + 1));
+    if (!r) {
+      EXPECT_EQ(r.error().nack, Result::kNackBadArgument);
+      EXPECT_EQ(r.error().command, *b.begin());
+    }
+  };
+  for (unsigned m = 3; m <= 255; ++m)
+    bad({1, static_cast<std::uint8_t>(m), 1});  // Method
+  for (unsigned v = 101; v <= 255; ++v)
+    bad({1, 0, static_cast<std::uint8_t>(v)});  // Revolutions
+  bad({3, 0xA0, 0x8C});                         // ReferenceAngle 360.00
+  bad({3, 0xFF, 0xFF});                         // 655.35
+  bad({8, 0xA0, 0x8C});                         // ZeroAngle 360.00
+  for (unsigned d = 2; d <= 255; ++d)
+    bad({9, static_cast<std::uint8_t>(d)});  // Direction
+  for (unsigned i = 0; i <= 255; ++i) {
+    const bool defined = i <= 11 || (i >= 32 && i <= 79);
+    if (!defined) bad({10, static_cast<std::uint8_t>(i)});  // ParameterIndex without VAL_
+  }
+  // Limits themselves are fine.
+  EXPECT_TRUE(codec().decode(frame({1, 2, 100})));
+  EXPECT_TRUE(codec().decode(frame({1, 0, 0})));  // 0 is in the DBC range; the machine decides
+}
+
+TEST(CommandFrames, NotCommandsAreIgnored) {
+  auto other = frame({1});
+  other.id = 0x123;
+  EXPECT_FALSE(codec().decode(other).error().answer);
+  auto remote = frame({}, 8);
+  remote.remote = true;
+  EXPECT_FALSE(codec().decode(remote).error().answer);
+  auto extended = frame({1});
+  extended.extended = true;
+  EXPECT_FALSE(codec().decode(extended).error().answer);
+  auto error = frame({1});
+  error.error = true;
+  EXPECT_FALSE(codec().decode(error).error().answer);
+}
+
+TEST(CommandFrames, SeedIsBigEndianInBytes3To6) {
+  Response r;
+  r.command = 11;
+  r.result = Result::kAck;
+  r.cal_state = CalState::kFitted;
+  r.security_state = SecurityState::kLocked;
+  r.payload = SeedPayload{0x12345678u};
+  const protocol::CanFrame f = codec().encode(r);
+  EXPECT_EQ(f.id, 0x6F8u);
+  EXPECT_EQ(f.len, 8);
+  EXPECT_EQ(f.data[0], 11);
+  EXPECT_EQ(f.data[1], 0);
+  EXPECT_EQ(f.data[2], 0x03);  // CalState 3 in bits 16..19, SecurityState 0 in 20..21
+  EXPECT_EQ(f.data[3], 0x12);
+  EXPECT_EQ(f.data[4], 0x34);
+  EXPECT_EQ(f.data[5], 0x56);
+  EXPECT_EQ(f.data[6], 0x78);
+}
+
+TEST(CommandFrames, ResponsesDecodeByNameAsSent) {
+  protocol::dbc::ParseOptions options;
+  auto parsed = protocol::dbc::parse(dbc_text(), options);
+  ASSERT_TRUE(parsed.ok());
+  const protocol::dbc::Message* m = nullptr;
+  for (const auto& msg : parsed.database->messages)
+    if (msg.name == "CalResponse") m = &msg;
+  ASSERT_NE(m, nullptr);
+  auto rc = protocol::MessageCodec::build(*m);
+  ASSERT_TRUE(rc);
+  const auto value = [&](const protocol::CanFrame& f, std::string_view name) {
+    const auto h = rc->find_signal(name);
+    EXPECT_TRUE(h) << name;
+    const auto v = rc->decode_physical(*h, f.payload());
+    EXPECT_TRUE(v) << name;
+    return v.value_or(-1.0);
+  };
+
+  Response p;
+  p.command = 240;
+  p.cal_state = CalState::kCollecting;
+  p.security_state = SecurityState::kUnlocked;
+  p.payload = ProgressPayload{42, 1.2345, 7};
+  auto f = codec().encode(p);
+  EXPECT_EQ(value(f, "Command"), 240);
+  EXPECT_EQ(value(f, "Result"), 0);
+  EXPECT_EQ(value(f, "CalState"), 1);
+  EXPECT_EQ(value(f, "SecurityState"), 1);
+  EXPECT_EQ(value(f, "Progress"), 42);
+  EXPECT_NEAR(value(f, "CollectedRevolutions"), 1.23, 0.0051);  // 0.01 rev steps
+  EXPECT_EQ(value(f, "CollectedPoints"), 7);
+
+  p.payload = ProgressPayload{100, 1000.0, 255};  // beyond 655.35 rev: clamped, not wrapped
+  EXPECT_NEAR(value(codec().encode(p), "CollectedRevolutions"), 655.35, 1e-9);
+
+  Response res;
+  res.command = 241;
+  res.result = Result::kAck;
+  res.cal_state = CalState::kFitted;
+  res.payload = ResultPayload{ResultIndex::kBetaDeg, 1.5f};
+  f = codec().encode(res);
+  EXPECT_EQ(value(f, "ResultIndex"), 7);
+  EXPECT_EQ(value(f, "ResultValue"), 1.5);
+
+  Response par;
+  par.command = 10;
+  par.result = Result::kNackBadArgument;
+  par.security_state = SecurityState::kDisabled;
+  par.payload = ParameterPayload{200, -2.25f};
+  f = codec().encode(par);
+  EXPECT_EQ(value(f, "Result"), 3);
+  EXPECT_EQ(value(f, "SecurityState"), 3);
+  EXPECT_EQ(value(f, "ParameterIndex"), 200);
+  EXPECT_EQ(value(f, "ParameterValue"), -2.25);
+
+  Response unknown;
+  unknown.command = 0x55;
+  unknown.result = Result::kNackUnknownCommand;
+  f = codec().encode(unknown);
+  EXPECT_EQ(f.data[0], 0x55);
+  EXPECT_EQ(f.data[1], 1);
+}
+
+TEST(CommandFrames, ContractMismatchesStopStartUp) {
+  const std::string good = dbc_text();
+  ASSERT_TRUE(codec_from(good));
+  const auto broken = [&](const std::string& from, const std::string& to) {
+    std::string text = good;
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+    // Tolerant: comments on the renamed objects are only warnings, so the codec sees the DBC.
+    auto r = codec_from(text, protocol::dbc::Mode::kTolerant);
+    EXPECT_FALSE(r) << "accepted a DBC with " << to;
+    return r ? std::string() : r.error();
+  };
+  EXPECT_NE(broken(" SG_ Method m1", " SG_ Methode m1").find("no signal Method"),
+            std::string::npos);
+  EXPECT_NE(broken("1 \"START_CALIBRATION\" 2 \"ABORT\"", "1 \"START\" 2 \"ABORT\"")
+                .find("no \"START_CALIBRATION\""),
+            std::string::npos);
+  EXPECT_NE(broken("13 \"NACK_NO_STORED_CALIBRATION\"", "14 \"NACK_NO_STORED_CALIBRATION\"")
+                .find("is 14 in the DBC"),
+            std::string::npos);
+  EXPECT_NE(broken("BO_ 1784 CalResponse", "BO_ 1785 CalResponseX").find("no message CalResponse"),
+            std::string::npos);
+}
+
+// ---- through the machine ---------------------------------------------------------------------
+
+class FramesIntoMachine : public test::MachineFixture {};
+
+TEST_F(FramesIntoMachine, MalformedFramesAnswerOnceAndChangeNothing) {
+  reach(CalState::kCollecting, Method::kMultipoint);
+  sample_tick();
+  std::vector<protocol::CanFrame> malformed;
+  for (unsigned code = 1; code <= 12; ++code)
+    for (unsigned len = 0; len < 8; ++len)
+      malformed.push_back(
+          frame({static_cast<std::uint8_t>(code), 0, 1}, static_cast<std::uint8_t>(len)));
+  for (const unsigned code : {0u, 13u, 240u, 241u, 255u})
+    malformed.push_back(frame({static_cast<std::uint8_t>(code)}));
+  malformed.push_back(frame({1, 7, 3}));        // Method 7
+  malformed.push_back(frame({3, 0xA0, 0x8C}));  // ADD_POINT 360°
+  malformed.push_back(frame({9, 2}));           // Direction 2
+  malformed.push_back(frame({10, 20}));         // undefined parameter
+  for (const protocol::CanFrame& f : malformed) {
+    const MachineSnapshot before = machine_->snapshot();
+    const test::EngineCalls calls = engine_.calls;
+    const std::size_t count = sink_.responses.size();
+    dispatch_frame(codec(), *machine_, f);
+    ASSERT_EQ(sink_.responses.size(), count + 1) << "one response per frame";
+    EXPECT_NE(sink_.responses.back().result, Result::kAck);
+    EXPECT_EQ(sink_.responses.back().cal_state, CalState::kCollecting);
+    EXPECT_EQ(machine_->snapshot(), before);
+    EXPECT_EQ(engine_.calls, calls);
+    EXPECT_EQ(machine_->take_calibration(), nullptr);
+  }
+  // A good frame still works afterwards.
+  dispatch_frame(codec(), *machine_, frame({3, 0x10, 0x27}));
+  EXPECT_EQ(sink_.responses.back().result, Result::kAck);
+  ASSERT_EQ(engine_.points.size(), 1u);
+  EXPECT_NEAR(engine_.points[0].first, 100.0, 1e-9);
+}
+
+TEST_F(FramesIntoMachine, SeedKeyExchangeOverFrames) {
+  random_.queue = {0x12345678u};
+  dispatch_frame(codec(), *machine_, frame({11}));
+  const protocol::CanFrame seed = codec().encode(sink_.responses.back());
+  EXPECT_EQ(seed.data[3], 0x12);
+  EXPECT_EQ(seed.data[6], 0x78);
+  // The tester's side: HMAC over the seed bytes as they are in the frame, key into bytes 1..4.
+  const std::uint32_t key = compute_key(
+      test::test_secret(), std::uint32_t{seed.data[3]} << 24 | std::uint32_t{seed.data[4]} << 16 |
+                               std::uint32_t{seed.data[5]} << 8 | seed.data[6]);
+  EXPECT_EQ(key, 0x8d49e5ceu);
+  dispatch_frame(
+      codec(), *machine_,
+      frame({12, static_cast<std::uint8_t>(key >> 24), static_cast<std::uint8_t>(key >> 16),
+             static_cast<std::uint8_t>(key >> 8), static_cast<std::uint8_t>(key)}));
+  EXPECT_EQ(sink_.responses.back().result, Result::kAck);
+  EXPECT_EQ(machine_->security_state(), SecurityState::kUnlocked);
+}
+
+}  // namespace
+}  // namespace agw::gateway
