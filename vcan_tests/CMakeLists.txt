@@ -1,1 +1,22 @@
-# placeholder
+# vcan_tests/ — end-to-end tests on a real vcan interface (CTest label `vcan`), each run through
+# scripts/vcan-run (host vcan, or a user-mode Linux guest). See DESIGN.md.
+include(${PROJECT_SOURCE_DIR}/vcan_tests/AgwVcanTest.cmake)
+
+# The runner itself, from the host side: exit status, stdout/stderr, cwd/env, timeout, nesting.
+add_test(NAME vcan_run_selftest
+         COMMAND ${AGW_VCAN_PYTHON} -m pytest -v -p no:cacheprovider -W ignore::DeprecationWarning
+                 ${CMAKE_CURRENT_SOURCE_DIR}/test_vcan_run.py
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(vcan_run_selftest PROPERTIES LABELS vcan RUN_SERIAL TRUE TIMEOUT 600
+  ENVIRONMENT "AGW_BINARY_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+
+# The whole chain: cansend -> candump -L -> python-can (and back), kernel timestamps.
+agw_add_vcan_pytest(NAME vcan_smoke FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_smoke.py TIMEOUT 300)
+
+# A gtest executable from the build tree inside the guest, registered the plain way
+# (what agw_add_vcan_gtest does): its exit status is the test's result.
+add_executable(agw_vcan_socketcan_test socketcan_test.cpp)
+target_link_libraries(agw_vcan_socketcan_test PRIVATE agw_warnings GTest::gtest GTest::gtest_main)
+add_test(NAME agw_vcan_socketcan_test
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/vcan-run -- $<TARGET_FILE:agw_vcan_socketcan_test>)
+set_tests_properties(agw_vcan_socketcan_test PROPERTIES LABELS vcan RUN_SERIAL TRUE TIMEOUT 600)
