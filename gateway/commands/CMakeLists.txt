@@ -14,3 +14,12 @@ agw_add_gtest(agw_gateway_commands_tests
   SOURCES tests/state_table_test.cpp tests/command_machine_test.cpp tests/parameters_test.cpp
           tests/triple_buffer_test.cpp tests/command_frames_test.cpp
   LIBS agw_gateway_commands agw_dbc OpenSSL::Crypto)
+
+# The CalibrationEngine on agw_calib, in its own library so that the state machine does not
+# depend on the calib math.
+add_library(agw_gateway_calib_engine STATIC src/calib_core_engine.cpp)
+target_link_libraries(agw_gateway_calib_engine PUBLIC agw_gateway_commands agw_calib)
+
+agw_add_gtest(agw_gateway_calib_engine_tests
+  SOURCES tests/calib_core_engine_test.cpp
+  LIBS agw_gateway_calib_engine)

@@ -1,0 +1,170 @@
+// CalibCoreEngine with synthetic sensor samples (the electrical model of calib/types.hpp, no
+// noise): revolutions and progress, bounded decimation, fits per method and their errors.
+#include "gateway/commands/calib_core_engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace agw::gateway {
+namespace {
+
+constexpr double kVcc = 3.3;
+const calib::ElectricalParams kTrue{0.030, -0.020, 1.98, 1.98 * 0.97,
+                                    1.5 * std::numbers::pi / 180.0};
+
+/// A sample at field angle theta_deg with the model's offsets, amplitudes and β.
+calib::Sample sample_at(double t, double theta_deg) {
+  const double th = theta_deg * std::numbers::pi / 180.0;
+  const double phi = 2.0 * th;
+  const double sd = kTrue.offset_sin + kTrue.amplitude_sin * std::sin(phi + kTrue.beta_rad);
+  const double cd = kTrue.offset_cos + kTrue.amplitude_cos * std::cos(phi);
+  calib::Sample s;
+  s.t_s = t;
+  s.sin_p = kVcc / 2 + sd / 2;
+  s.sin_n = kVcc / 2 - sd / 2;
+  s.cos_p = kVcc / 2 + cd / 2;
+  s.cos_n = kVcc / 2 - cd / 2;
+  s.q0 = std::sin(th) < 0;
+  s.q1 = std::cos(th) < 0;
+  return s;
+}
+
+/// Constant speed: `revs` turns in `n` samples at 10 kHz.
+void rotate(CalibCoreEngine& e, double revs, int n, double start_deg = 10.0) {
+  for (int i = 0; i < n; ++i)
+    e.feed(sample_at(i * 1e-4, start_deg + 360.0 * revs * i / n));
+}
+
+TEST(CalibCoreEngine, IgnoresSamplesOutsideACollection) {
+  CalibCoreEngine e;
+  rotate(e, 2.0, 2000);
+  EXPECT_EQ(e.kept(), 0u);
+  EXPECT_EQ(e.progress(), CollectionProgress{});
+}
+
+TEST(CalibCoreEngine, ProgressAndCompletion) {
+  CalibCoreEngine e;
+  e.begin({Method::kEllipse, 2, kDefaultHarmonicMask}, {});
+  rotate(e, 1.0, 5000);
+  // 1 of 2 revolutions; one sample step (0.072°) of slack.
+  EXPECT_NEAR(e.progress().revolutions, 1.0, 0.001);
+  EXPECT_EQ(e.progress().percent, 49);  // floor(99.98 %/2)
+  EXPECT_FALSE(e.progress().complete);
+  rotate(e, 1.1, 5500, 370.0);
+  EXPECT_TRUE(e.progress().complete);
+  EXPECT_EQ(e.progress().percent, 100);
+  e.stop();
+  const std::size_t kept = e.kept();
+  rotate(e, 1.0, 100);
+  EXPECT_EQ(e.kept(), kept) << "no samples after stop()";
+}
+
+TEST(CalibCoreEngine, EllipseFitRecoversTheElectricalModel) {
+  CalibCoreEngine e;
+  calib::Calibration in_effect;
+  in_effect.zero_offset_deg = 33.0;
+  in_effect.direction = -1;
+  e.begin({Method::kEllipse, 1, kDefaultHarmonicMask}, in_effect);
+  rotate(e, 1.2, 6000);
+  e.stop();
+  const auto r = e.fit();
+  ASSERT_TRUE(r);
+  const auto& p = r->calibration.electrical;
+  // Noise-free samples: only the fit's numerics remain (µV level).
+  EXPECT_NEAR(p.offset_sin, kTrue.offset_sin, 1e-5);
+  EXPECT_NEAR(p.offset_cos, kTrue.offset_cos, 1e-5);
+  EXPECT_NEAR(p.amplitude_sin, kTrue.amplitude_sin, 1e-5);
+  EXPECT_NEAR(p.amplitude_cos, kTrue.amplitude_cos, 1e-5);
+  EXPECT_NEAR(p.beta_rad, kTrue.beta_rad, 1e-5);
+  EXPECT_TRUE(r->calibration.calibrated);
+  EXPECT_EQ(r->calibration.zero_offset_deg, 33.0) << "the user's zero stays";
+  EXPECT_EQ(r->calibration.direction, -1);
+  EXPECT_EQ(r->calibration.mechanical, calib::MechanicalCorrection::kNone);
+  EXPECT_TRUE(r->figures.has(ResultIndex::kOffsetSinMv));
+  EXPECT_NEAR(r->figures.values[static_cast<int>(ResultIndex::kOffsetSinMv)], 30.0f, 0.01f);
+  EXPECT_EQ(r->figures.values[static_cast<int>(ResultIndex::kSampleCount)], 6000.0f);
+  EXPECT_FALSE(r->figures.has(ResultIndex::kPointCount));
+}
+
+TEST(CalibCoreEngine, BoundedMemoryKeepsAUniformTimeOrderedGrid) {
+  CalibCoreEngine e(CalibCoreEngineConfig{1000});
+  e.begin({Method::kHarmonicConstantSpeed, 3, kDefaultHarmonicMask}, {});
+  rotate(e, 3.05, 20000);
+  EXPECT_TRUE(e.progress().complete);
+  EXPECT_LE(e.kept(), 1000u);
+  EXPECT_EQ(e.stride(), 32u);  // 20000 / 32 = 625 ≤ 1000 < 20000 / 16
+  e.stop();
+  const auto r = e.fit();  // constant speed needs increasing time: the grid was re-sorted
+  ASSERT_TRUE(r) << static_cast<int>(r.error());
+  EXPECT_EQ(r->calibration.mechanical, calib::MechanicalCorrection::kHarmonic);
+  EXPECT_NEAR(r->calibration.electrical.offset_sin, kTrue.offset_sin, 1e-4);
+  EXPECT_EQ(r->figures.values[static_cast<int>(ResultIndex::kSampleCount)], 625.0f);
+  EXPECT_TRUE(r->figures.has(ResultIndex::kRmsAngleResidualDeg));
+}
+
+TEST(CalibCoreEngine, TooLittleDataIsInsufficient) {
+  CalibCoreEngine e;
+  e.begin({Method::kEllipse, 1, kDefaultHarmonicMask}, {});
+  rotate(e, 0.01, 10);
+  e.stop();
+  EXPECT_EQ(e.fit().error(), FitFailure::kInsufficientData);
+}
+
+TEST(CalibCoreEngine, MultipointTableReadsTheReference) {
+  for (const std::int8_t direction : {std::int8_t{1}, std::int8_t{-1}}) {
+    CalibCoreEngine e;
+    calib::Calibration in_effect;
+    in_effect.calibrated = true;
+    in_effect.direction = direction;
+    e.begin({Method::kMultipoint, 0, kDefaultHarmonicMask}, in_effect);
+    // 24 points every 15°: the measured angle is off from the truth by 5° + 0.2·sin θ.
+    for (int i = 0; i < 24; ++i) {
+      const double truth = 15.0 * i;
+      const double measured = truth + 5.0 + 0.2 * std::sin(truth * std::numbers::pi / 180.0);
+      const double user_reference = std::fmod(direction * truth + 720.0, 360.0);
+      SampleObservation at{0.0, measured, true, 1};
+      ASSERT_TRUE(e.add_point(user_reference, at)) << i;
+    }
+    EXPECT_EQ(e.progress().points, 24);
+    EXPECT_EQ(e.progress().percent, 100);
+    EXPECT_FALSE(e.progress().complete) << "MULTIPOINT ends with FINISH only";
+    const auto r = e.fit();
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->calibration.mechanical, calib::MechanicalCorrection::kTable);
+    EXPECT_EQ(r->calibration.table.count, 24);
+    // At a point, the user angle is the reference: d·(θm − err(θm)) − zero.
+    const calib::Calibration& c = r->calibration;
+    const double measured = 90.0 + 5.0 + 0.2;
+    double err = 0.0;
+    for (std::size_t i = 0; i < c.table.count; ++i)
+      if (std::abs(c.table.measured_deg[i] - measured) < 1e-9) err = c.table.error_deg[i];
+    double user = std::fmod(direction * (measured - err) - c.zero_offset_deg, 360.0);
+    if (user < 0) user += 360.0;
+    EXPECT_NEAR(user, std::fmod(direction * 90.0 + 360.0, 360.0), 1e-6) << int(direction);
+    EXPECT_EQ(r->figures.values[static_cast<int>(ResultIndex::kPointCount)], 24.0f);
+  }
+}
+
+TEST(CalibCoreEngine, PointRules) {
+  CalibCoreEngine e;
+  e.begin({Method::kMultipoint, 0, kDefaultHarmonicMask}, {});
+  EXPECT_TRUE(e.add_point(10.0, {0, 100.0, true, 1}));
+  EXPECT_EQ(e.add_point(20.0, {0, 100.3, true, 1}).error(), PointError::kDuplicate);
+  EXPECT_EQ(e.add_point(20.0, {0, 460.2, true, 1}).error(), PointError::kDuplicate) << "wraps";
+  // Three points 120° apart: spacing above 30° → NACK_POINT_SPACING or too few points.
+  EXPECT_TRUE(e.add_point(130.0, {0, 220.0, true, 1}));
+  EXPECT_TRUE(e.add_point(250.0, {0, 340.0, true, 1}));
+  const auto r = e.fit();
+  ASSERT_FALSE(r);
+  EXPECT_TRUE(r.error() == FitFailure::kPointSpacing || r.error() == FitFailure::kInsufficientData);
+  CalibCoreEngine full;
+  full.begin({Method::kMultipoint, 0, kDefaultHarmonicMask}, {});
+  for (std::size_t i = 0; i < kMaxSessionPoints; ++i)
+    ASSERT_TRUE(full.add_point(0.0, {0, 0.51 * static_cast<double>(i) + 0.05, true, 1})) << i;
+  EXPECT_EQ(full.add_point(0.0, {0, 359.0, true, 1}).error(), PointError::kTableFull);
+}
+
+}  // namespace
+}  // namespace agw::gateway
