@@ -95,6 +95,11 @@ std::expected<SampleTable, IoError> parse_samples_csv(std::string_view text,
     if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end())
       extra_cols.push_back(c);
   }
+  for (const auto& wanted : options.optional_columns) {
+    const std::size_t c = find(wanted);
+    if (c != kNone && std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end())
+      extra_cols.push_back(c);
+  }
   for (const std::size_t c : extra_cols)
     table.extra_names.push_back(names[c]);
   table.extra_values.resize(extra_cols.size());
@@ -159,6 +164,8 @@ std::expected<SampleTable, IoError> parse_samples_csv(std::string_view text,
       table.extra_values[k].push_back(x);
     }
     table.samples.push_back(s);
+    if (table.first_data_line == 0) table.first_data_line = ln;
+    table.last_data_line = ln;
     previous_t = v[0];
     previous_line = ln;
   }

@@ -28,6 +28,8 @@ inline constexpr std::string_view kRequiredSampleColumns[] = {"t_s",   "sin_p", 
 struct SamplesReadOptions {
   /// Extra columns to read as numbers (each must exist; NaN/inf refused), e.g. {"shaft_deg"}.
   std::vector<std::string> columns;
+  /// Extra columns to read when present (absent: no error), e.g. a truth column for a report.
+  std::vector<std::string> optional_columns;
   /// Read every column that is neither required nor quadrant_count as a number.
   bool all_columns = false;
 };
@@ -37,6 +39,8 @@ struct SampleTable {
   bool has_quadrant_count = false;
   std::vector<std::string> extra_names;           ///< in file order
   std::vector<std::vector<double>> extra_values;  ///< extra_values[k][row]
+  std::size_t first_data_line = 0;                ///< file lines of the first and last sample
+  std::size_t last_data_line = 0;
 
   /// The values of extra column `name`, or nullptr when it was not read.
   [[nodiscard]] const std::vector<double>* column(std::string_view name) const noexcept;

@@ -100,7 +100,7 @@ TEST(SamplesCsv, RefusesBadInputWithFileLineColumnAndMessage) {
       {"duplicate column", "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1,sin_p\n", IoErrc::kDuplicateColumn,
        ":1:35", "'sin_p' appears twice"},
       {"missing reference", h + "0,1,1,1,1,0,0\n", IoErrc::kMissingColumn, ":1",
-       "missing column 'shaft_deg'", SamplesReadOptions{{"shaft_deg"}, false}},
+       "missing column 'shaft_deg'", SamplesReadOptions{{"shaft_deg"}, {}, false}},
       {"too few fields", h + "0,1,1,1,1,0,0\n1,1,1,1,1,0\n", IoErrc::kFieldCount, ":3:12",
        "expected 7 fields as in the header, found 6"},
       {"too many fields", h + "0,1,1,1,1,0,0,9\n", IoErrc::kFieldCount, ":2:15", "found 8"},
@@ -130,7 +130,7 @@ TEST(SamplesCsv, RefusesBadInputWithFileLineColumnAndMessage) {
        "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1,quadrant_count\n0,1,1,1,1,0,0,1024\n",
        IoErrc::kBadQuadrantCount, ":2:15", "'1024'"},
       {"bad reference value", "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1,ref\n0,1,1,1,1,0,0,x\n",
-       IoErrc::kNotANumber, ":2:15", "column ref: 'x'", SamplesReadOptions{{"ref"}, false}},
+       IoErrc::kNotANumber, ":2:15", "column ref: 'x'", SamplesReadOptions{{"ref"}, {}, false}},
   };
   TempDir dir;
   for (const auto& c : cases) {
