@@ -17,3 +17,23 @@ agw_add_gtest(agw_dbc_corpus_test
   SOURCES tests/corpus_test.cpp
   LIBS agw_dbc nlohmann_json::nlohmann_json
   LABELS dbc;corpus)
+
+agw_add_benchmark(agw_dbc_parse_bench SOURCES bench/parse_bench.cpp LIBS agw_dbc)
+if(TARGET agw_dbc_parse_bench)
+  target_compile_definitions(agw_dbc_parse_bench PRIVATE
+    AGW_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+endif()
+
+# libFuzzer target (clang only): configure a separate build directory with
+#   -DCMAKE_CXX_COMPILER=clang++ -DAGW_BUILD_FUZZERS=ON
+# The parser library is instrumented too, so that coverage guides the fuzzer.
+if(AGW_BUILD_FUZZERS)
+  target_compile_options(agw_dbc PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                         -fno-omit-frame-pointer)
+  target_link_options(agw_dbc INTERFACE -fsanitize=address,undefined)
+  add_executable(dbc_parser_fuzz fuzz/dbc_parser_fuzz.cpp)
+  target_compile_options(dbc_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined
+                                                 -fno-omit-frame-pointer)
+  target_link_options(dbc_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(dbc_parser_fuzz PRIVATE agw_warnings agw_dbc)
+endif()

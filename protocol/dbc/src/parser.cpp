@@ -148,6 +148,10 @@ constexpr std::array kKeywords = {
 };
 
 Keyword keyword_of(std::string_view word) noexcept {
+  // Every keyword but two ends with '_': most names are rejected without a comparison.
+  if (word.empty() || (word.back() != '_' && word != "VERSION" && word != "FILTER")) {
+    return Keyword::kNone;
+  }
   for (const KeywordEntry& entry : kKeywords) {
     if (entry.text == word) return entry.keyword;
   }
@@ -456,8 +460,9 @@ class Parser {
         advance();
         break;
       }
-      if (c == '\r' && peek(1) == '\n') {  // CRLF inside a string → LF
+      if (c == '\r') {  // CRLF or a lone CR inside a string → LF: the model holds LF only
         ++pos_;
+        if (peek() != '\n' || eof()) raw.push_back('\n');
         continue;
       }
       raw.push_back(c);

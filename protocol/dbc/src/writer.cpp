@@ -1,9 +1,11 @@
 // DBC writer: the model in CANdb++'s section order, LF line breaks, numbers in their shortest
-// exact decimal form (fmt's "{}" for double round-trips through from_chars).
+// exact decimal form (std::to_chars, read back exactly by the parser's std::from_chars).
 #include "protocol/dbc/writer.hpp"
 
 #include <fmt/format.h>
 
+#include <array>
+#include <charconv>
 #include <iterator>
 #include <string_view>
 #include <variant>
@@ -22,8 +24,16 @@ void append_string(std::string& out, std::string_view text) {
   out.push_back('"');
 }
 
+/// Shortest decimal form that reads back as the same double (std::to_chars, not fmt: with
+/// clang 14 and Debian's fmt 9.1, fmt::format_to(back_inserter, "{}", 87.5) writes "90").
+std::string_view double_text(double value, std::array<char, 32>& buffer) {
+  const auto result = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+  return {buffer.data(), static_cast<std::size_t>(result.ptr - buffer.data())};
+}
+
 void append_double(std::string& out, double value) {
-  fmt::format_to(std::back_inserter(out), "{}", value);
+  std::array<char, 32> buffer;
+  out += double_text(value, buffer);
 }
 
 /// Attribute values keep their kind across a round trip: a double always shows a '.' or an
@@ -32,9 +42,10 @@ void append_value(std::string& out, const AttributeValue& value) {
   if (const auto* i = std::get_if<std::int64_t>(&value)) {
     fmt::format_to(std::back_inserter(out), "{}", *i);
   } else if (const auto* d = std::get_if<double>(&value)) {
-    const std::string text = fmt::format("{}", *d);
+    std::array<char, 32> buffer;
+    const std::string_view text = double_text(*d, buffer);
     out += text;
-    if (text.find_first_of(".eE") == std::string::npos) out += ".0";
+    if (text.find_first_of(".e") == std::string_view::npos) out += ".0";
   } else {
     append_string(out, std::get<std::string>(value));
   }
