@@ -7,11 +7,11 @@
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <deque>
 #include <fstream>
 #include <map>
 #include <memory>
-#include <regex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -57,15 +57,19 @@ struct FakeGpio {
   std::size_t load_gpiomon(const std::string& path) {
     std::ifstream f(path);
     if (!f) throw std::runtime_error("cannot open " + path);
-    static const std::regex re(
-        R"(event:\s+(RISING|FALLING) EDGE offset:\s*(\d+) timestamp:\s*\[\s*(\d+)\.(\d{9})\])");
     std::string text;
     std::size_t n = 0;
     while (std::getline(f, text)) {
-      std::smatch m;
-      if (!std::regex_search(text, m, re)) continue;
-      const std::int64_t t = std::stoll(m[3]) * 1'000'000'000 + std::stoll(m[4]);
-      edge(static_cast<unsigned>(std::stoul(m[2])), t, m[1] == "RISING");
+      char kind[16] = {};
+      unsigned offset = 0;
+      long long sec = 0, nsec = 0;
+      if (std::sscanf(text.c_str(), "event: %15s EDGE offset: %u timestamp: [ %lld.%9lld]", kind,
+                      &offset, &sec, &nsec) != 4) {
+        continue;  // comments, blank lines
+      }
+      const std::string k = kind;
+      if (k != "RISING" && k != "FALLING") continue;
+      edge(offset, sec * 1'000'000'000 + nsec, k == "RISING");
       ++n;
     }
     return n;

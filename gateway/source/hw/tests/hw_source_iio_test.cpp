@@ -328,6 +328,10 @@ struct StartFailure {
   const char* must_contain;  ///< relative to the tree; "{root}" / "{dev}" are substituted
 };
 
+void PrintTo(const StartFailure& f, std::ostream* os) {
+  *os << f.title;
+}
+
 std::string expand(std::string s, const Rig& rig) {
   auto sub = [&](const std::string& key, const std::string& val) {
     for (auto p = s.find(key); p != std::string::npos; p = s.find(key))

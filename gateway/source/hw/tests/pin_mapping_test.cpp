@@ -74,6 +74,11 @@ struct Case {
   double sense;  ///< θ = sense·θ_TI
 };
 
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << (c.o == Orientation::kTiMeasured ? "ti-measured" : "mirrored") << ", counter "
+      << c.counter_direction;
+}
+
 class Mapping : public ::testing::TestWithParam<Case> {};
 
 TEST_P(Mapping, SamplesFollowTheProjectConvention) {
