@@ -223,3 +223,49 @@ TEST(Candump, FormatCansend) {
 
 }  // namespace
 }  // namespace agw::protocol
+
+namespace agw::protocol {
+namespace {
+
+// Real captures from vcan0 (data/capture_candump.sh): candump -L, and candump's screen output
+// without options, with -t a -a, -t d -x and -S -i, all of the same frames.
+TEST(CandumpRealCapture, LogLinesRoundTripByteForByte) {
+  const auto log = read_lines("angle_gateway_candump.log");
+  ASSERT_EQ(log.size(), 17u);
+  for (const std::string& line : log)
+    EXPECT_EQ(format_candump_log(parse_frame(line)), line);
+  const CandumpRecord fd = parse_frame(log.back());
+  EXPECT_TRUE(fd.frame.fd);
+  EXPECT_EQ(fd.frame.fd_flags, 0x5);  // BRS as sent, plus CANFD_FDF (0x04) set by the kernel
+  EXPECT_EQ(fd.frame.len, 12);
+}
+
+TEST(CandumpRealCapture, ScreenFormatsGiveTheSameFrames) {
+  const auto log = read_lines("angle_gateway_candump.log");
+  for (const char* name : {"angle_gateway_screen.txt", "angle_gateway_screen_ta.txt",
+                           "angle_gateway_screen_tdx.txt", "angle_gateway_screen_si.txt"}) {
+    SCOPED_TRACE(name);
+    const auto screen = read_lines(name);
+    ASSERT_EQ(screen.size(), log.size());
+    for (std::size_t i = 0; i < log.size(); ++i) {
+      const CandumpRecord a = parse_frame(log[i]);
+      const CandumpRecord b = parse_frame(screen[i]);
+      EXPECT_EQ(b.format, CandumpFormat::kScreen);
+      EXPECT_EQ(b.interface, "vcan0");
+      CanFrame expected = a.frame;
+      // Only -x shows CAN FD flags, and only BRS/ESI.
+      expected.fd_flags = b.received ? (a.frame.fd_flags & (kFdFlagBrs | kFdFlagEsi)) : 0;
+      EXPECT_EQ(b.frame, expected) << screen[i];
+      if (std::string_view(name) == "angle_gateway_screen_ta.txt") {
+        EXPECT_EQ(b.timestamp, a.timestamp) << screen[i];
+      }
+      if (std::string_view(name) == "angle_gateway_screen_tdx.txt") {
+        ASSERT_TRUE(b.received.has_value());
+        EXPECT_FALSE(*b.received);  // cansend on the same host: candump -x says TX
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace agw::protocol
