@@ -20,3 +20,9 @@ target_link_libraries(agw_vcan_socketcan_test PRIVATE agw_warnings GTest::gtest 
 add_test(NAME agw_vcan_socketcan_test
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/vcan-run -- $<TARGET_FILE:agw_vcan_socketcan_test>)
 set_tests_properties(agw_vcan_socketcan_test PROPERTIES LABELS vcan RUN_SERIAL TRUE TIMEOUT 600)
+
+# Tools for the tests and for vcan_tests/tools/measure_facts.py.
+add_executable(agw_vcan_periodic_sender tools/periodic_sender.cpp)
+target_link_libraries(agw_vcan_periodic_sender PRIVATE agw_warnings CLI11::CLI11 fmt::fmt)
+# CLI11's headers trip g++ 12's -Wnull-dereference (a false positive inside std::string).
+set_source_files_properties(tools/periodic_sender.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
