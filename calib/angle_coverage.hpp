@@ -4,15 +4,19 @@
 
 #include <bitset>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 
 namespace agw::calib {
 
 class AngleCoverage {
  public:
-  /// Marks the 1° bin of `deg` (any value; wrapped to [0, 360)). Non-finite values are ignored.
+  /// Marks the 1° bin of `deg` (wrapped to [0, 360)). Non-finite values (and |deg| ≥ 1e15)
+  /// are ignored.
   void add(double deg) noexcept {
-    if (!std::isfinite(deg)) return;
-    double w = std::fmod(deg, 360.0);
+    if (!(std::fabs(deg) < 1e15)) return;  // also NaN / infinity
+    const auto turns = static_cast<std::int64_t>(deg * (1.0 / 360.0));
+    double w = deg - 360.0 * static_cast<double>(turns);  // (−360, 360)
     if (w < 0.0) w += 360.0;
     auto bin = static_cast<unsigned>(w);
     if (bin >= 360u) bin = 0;

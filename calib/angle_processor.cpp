@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "calib/fast_atan2.hpp"
+#include "calib/fast_math.hpp"
 #include "calib/multipoint_table.hpp"
 
 namespace agw::calib {
@@ -29,6 +29,48 @@ bool table_usable(const MultipointTable& t) noexcept {
     if (i > 0 && !(t.measured_deg[i] > t.measured_deg[i - 1])) return false;
   }
   return true;
+}
+
+double harmonic_error_fast(const double* C, const double* S, unsigned max_order, double c2,
+                           double s2, double c1, double s1, bool negate_odd) noexcept {
+  // Even orders are powers of z² = e^{i2θ} = (c2, s2), the normalised electrical point, so they
+  // do not depend on the 180° branch; odd orders are z^{2m}·z with z = (c1, s1) from the
+  // half-angle formulas, and change sign with the branch. Coefficients are dense by order
+  // (zero where unused).
+  if (max_order <= 8) {  // the default orders 1..8, straight-line
+    const double c4 = c2 * c2 - s2 * s2, s4 = 2.0 * c2 * s2;
+    const double c6 = c4 * c2 - s4 * s2, s6 = s4 * c2 + c4 * s2;
+    const double c8 = c4 * c4 - s4 * s4, s8 = 2.0 * c4 * s4;
+    const double c3 = c2 * c1 - s2 * s1, s3 = s2 * c1 + c2 * s1;
+    const double c5 = c4 * c1 - s4 * s1, s5 = s4 * c1 + c4 * s1;
+    const double c7 = c6 * c1 - s6 * s1, s7 = s6 * c1 + c6 * s1;
+    const double even = (C[2] * c2 + S[2] * s2 + C[4] * c4 + S[4] * s4) +
+                        (C[6] * c6 + S[6] * s6 + C[8] * c8 + S[8] * s8);
+    const double odd = (C[1] * c1 + S[1] * s1 + C[3] * c3 + S[3] * s3) +
+                       (C[5] * c5 + S[5] * s5 + C[7] * c7 + S[7] * s7);
+    return negate_odd ? even - odd : even + odd;
+  }
+  // Any order up to kMaxHarmonicOrder: z^{2m} = z^{2⌊m/2⌋}·z^{2⌈m/2⌉} (depth log2 m).
+  std::array<double, kMaxHarmonicOrder / 2 + 1> ec, es;
+  ec[0] = 1.0;
+  es[0] = 0.0;
+  ec[1] = c2;
+  es[1] = s2;
+  const unsigned m_even = max_order / 2;
+  for (unsigned m = 2; m <= m_even; ++m) {
+    const unsigned a = m >> 1, b = m - a;
+    ec[m] = ec[a] * ec[b] - es[a] * es[b];
+    es[m] = es[a] * ec[b] + ec[a] * es[b];
+  }
+  double even = 0.0, odd = 0.0;
+  for (unsigned m = 1; m <= m_even; ++m)
+    even += C[2 * m] * ec[m] + S[2 * m] * es[m];
+  for (unsigned m = 0; 2 * m + 1 <= max_order; ++m) {
+    const double oc = ec[m] * c1 - es[m] * s1;
+    const double os = es[m] * c1 + ec[m] * s1;
+    odd += C[2 * m + 1] * oc + S[2 * m + 1] * os;
+  }
+  return negate_odd ? even - odd : even + odd;
 }
 
 }  // namespace
@@ -74,7 +116,20 @@ void AngleProcessor::prepare_calibration() noexcept {
     calibration_.mechanical = MechanicalCorrection::kNone;
     calibration_.calibrated = false;
   }
+  amp_sin_ = calibration_.electrical.amplitude_sin;
+  amp_cos_ = calibration_.electrical.amplitude_cos;
+  cos_beta_ = std::cos(calibration_.electrical.beta_rad);
+  sin_beta_ = std::sin(calibration_.electrical.beta_rad);
   direction_ = calibration_.direction < 0 ? -1.0 : 1.0;
+  // configuration-derived constants (here so that a reset() refreshes them too)
+  rail_lo_v_ = config_.rail_margin_fraction * config_.vcc_v;
+  rail_hi_v_ = config_.vcc_v - rail_lo_v_;
+  diag_lo_v_ = config_.diag_band_low_fraction * config_.vcc_v;
+  diag_hi_v_ = config_.diag_band_high_fraction * config_.vcc_v;
+  pll_wn_ = kTwoPi * config_.velocity_bandwidth_hz;
+  offset_inv_tau_ =
+      config_.offset_time_constant_s > 0.0 ? 1.0 / config_.offset_time_constant_s : 0.0;
+  hall_mismatch_samples_ = std::max<std::uint32_t>(config_.hall_mismatch_samples, 1);
   zero_deg_ = std::isfinite(calibration_.zero_offset_deg) ? calibration_.zero_offset_deg : 0.0;
 }
 
@@ -93,25 +148,6 @@ void AngleProcessor::reset() noexcept {
   const Calibration c = calibration_;
   const AngleProcessorConfig cfg = config_;
   *this = AngleProcessor(c, cfg);
-}
-
-double AngleProcessor::mechanical_error_fast(double cos_t, double sin_t,
-                                             double theta_deg) const noexcept {
-  if (calibration_.mechanical == MechanicalCorrection::kHarmonic) {
-    // z^k by complex multiplication; dense coefficients (zero for unused orders).
-    double c = cos_t, s = sin_t, e = 0.0;
-    for (unsigned k = 1; k <= max_order_; ++k) {
-      e += cos_by_order_[k] * c + sin_by_order_[k] * s;
-      const double cn = c * cos_t - s * sin_t;
-      s = s * cos_t + c * sin_t;
-      c = cn;
-    }
-    return e;
-  }
-  if (calibration_.mechanical == MechanicalCorrection::kTable) {
-    return table_error_deg(calibration_.table, theta_deg);
-  }
-  return 0.0;
 }
 
 double AngleProcessor::mechanical_error_reference(double theta_deg) const noexcept {
@@ -140,25 +176,22 @@ AngleOutput AngleProcessor::process_reference(const Sample& s) noexcept {
 template <bool kReference>
 AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   ++counters_.samples;
-  AngleOutput out = last_;  // held values unless this sample is valid
-  out.t_s = s.t_s;
-  out.valid = false;
   std::uint32_t flags = calibration_.calibrated ? 0u : health::kNotCalibrated;
+  const double dt = has_last_t_ ? s.t_s - last_t_ : 0.0;
 
   // --- raw-signal health ---------------------------------------------------------------
   const std::array<double, 4> raw{s.sin_p, s.sin_n, s.cos_p, s.cos_n};
-  const double sat_lo = config_.saturation_margin_v;
-  const double sat_hi = config_.vcc_v - config_.saturation_margin_v;
-  const double diag_lo = config_.diag_band_low_fraction * config_.vcc_v;
-  const double diag_hi = config_.diag_band_high_fraction * config_.vcc_v;
-  bool finite = std::isfinite(s.t_s), sat = false, diag = false, same = has_last_raw_;
-  for (std::size_t i = 0; i < 4; ++i) {
-    const double v = raw[i];
-    finite = finite && std::isfinite(v);
-    sat = sat || v <= sat_lo || v >= sat_hi;
-    diag = diag || v < diag_lo || v > diag_hi;
-    same = same && std::fabs(v - last_raw_[i]) <= config_.stuck_epsilon_v;
-  }
+  // Branch-free over the four outputs: extremes for the bands, sum for finiteness (a NaN or
+  // infinity in any output makes it non-finite), largest change for "stuck".
+  const double lo = std::min(std::min(raw[0], raw[1]), std::min(raw[2], raw[3]));
+  const double hi = std::max(std::max(raw[0], raw[1]), std::max(raw[2], raw[3]));
+  const double moved =
+      std::max(std::max(std::fabs(raw[0] - last_raw_[0]), std::fabs(raw[1] - last_raw_[1])),
+               std::max(std::fabs(raw[2] - last_raw_[2]), std::fabs(raw[3] - last_raw_[3])));
+  const bool finite = std::isfinite(raw[0] + raw[1] + raw[2] + raw[3] + s.t_s);
+  const bool sat = lo <= rail_lo_v_ || hi >= rail_hi_v_;
+  const bool diag = lo < diag_lo_v_ || hi > diag_hi_v_;
+  const bool same = has_last_raw_ && moved <= config_.stuck_epsilon_v;
   if (sat) {
     flags |= health::kSaturated;
   } else if (diag) {
@@ -180,7 +213,6 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   // --- electrical correction and radius ----------------------------------------------------
   const CorrectedPoint p = electrical_.apply(s.sin_diff(), s.cos_diff());
   const double r = std::sqrt(p.c * p.c + p.s * p.s);
-  if (std::isfinite(r)) out.radius = r;
   if (!(r >= config_.radius_min && r <= config_.radius_max)) flags |= health::kRadiusOutOfRange;
 
   constexpr std::uint32_t kInvalidating = health::kRadiusOutOfRange | health::kSaturated |
@@ -189,23 +221,24 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
     ++counters_.invalid_samples;
     tracker_.invalidate();
     hall_bad_run_ = 0;
-    out.flags = flags | (last_.flags & (health::kOffsetDrift | health::kHallMismatch));
-    return out;
+    AngleOutput held = last_;  // angle, position, velocity held
+    held.t_s = s.t_s;
+    if (std::isfinite(r)) held.radius = r;
+    held.flags = flags | (last_.flags & (health::kOffsetDrift | health::kHallMismatch));
+    held.valid = false;
+    return held;
   }
 
-  // --- 180° angle, 360° extension, turns ---------------------------------------------------------
-  const double phi = kReference ? std::atan2(p.s, p.c) : fast_atan2(p.s, p.c);  // (−π, π]
-  double ha = 0.5 * phi * kRadToDeg;  // θa = φ/2 in (−90°, 90°]
-  bool flip = false;                  // half = θa + 180°·flip in [0°, 180°)
-  if (ha < 0.0) {
-    ha += 180.0;
-    flip = true;
-    if (ha >= 180.0) {
-      ha = 0.0;
-      flip = false;
-    }
+  // --- 180° angle, 360° extension, turns ---------------------------------------------------
+  HalfAngle h;
+  if constexpr (kReference) {
+    h.deg = 0.5 * std::atan2(p.s, p.c) * kRadToDeg;
+    if (h.deg < 0.0) h.deg += 180.0;
+    if (h.deg >= 180.0) h.deg = 0.0;
+  } else {
+    h = half_angle(p, r);
   }
-  const FieldAngleStep st = tracker_.update(ha, s);
+  const FieldAngleStep st = tracker_.update(h.deg, s);
   if (st.relocked) ++counters_.relocks;
   if (st.counter_corrected) ++counters_.counter_corrections;
   if (!st.hall_consistent) {
@@ -214,43 +247,28 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   } else {
     hall_bad_run_ = 0;
   }
-  if (hall_bad_run_ >= std::max<std::uint32_t>(config_.hall_mismatch_samples, 1)) {
-    flags |= health::kHallMismatch;
-  }
-  double theta_m = st.position_deg - 360.0 * std::floor(st.position_deg / 360.0);
-  if (theta_m >= 360.0) theta_m = 0.0;
+  if (hall_bad_run_ >= hall_mismatch_samples_) flags |= health::kHallMismatch;
+  // θm = θ180 + 180°·half_turns, wrapped to [0, 360).
+  const bool odd_branch = (st.half_turns & 1) != 0;
+  const double theta_m = odd_branch ? h.deg + 180.0 : h.deg;
   measured_deg_ = theta_m;
 
   // --- mechanical correction ------------------------------------------------------------------
   double err = 0.0;
-  if constexpr (kReference) {
-    err = mechanical_error_reference(theta_m);
-  } else {
-    double ct = 1.0, stt = 0.0;
-    if (calibration_.mechanical == MechanicalCorrection::kHarmonic) {
-      // cos θ, sin θ from cos φ, sin φ by the half-angle formulas; the branch of θ = θa + 180°·j
-      // is known from the tracker, so no trigonometric call is needed.
+  if (calibration_.mechanical == MechanicalCorrection::kHarmonic) {
+    if constexpr (kReference) {
+      err = mechanical_error_reference(theta_m);
+    } else {
       const double inv_r = 1.0 / r;
-      const double cphi = p.c * inv_r;
-      const double sphi = p.s * inv_r;
-      if (cphi >= 0.0) {
-        ct = std::sqrt(0.5 * (1.0 + cphi));
-        stt = sphi / (2.0 * ct);
-      } else {
-        stt = std::copysign(std::sqrt(0.5 * (1.0 - cphi)), sphi);
-        ct = sphi / (2.0 * stt);
-      }
-      if (((st.half_turns + (flip ? 1 : 0)) & 1) != 0) {
-        ct = -ct;
-        stt = -stt;
-      }
+      err = harmonic_error_fast(cos_by_order_.data(), sin_by_order_.data(), max_order_, p.c * inv_r,
+                                p.s * inv_r, h.cos, h.sin, odd_branch != h.flipped);
     }
-    err = mechanical_error_fast(ct, stt, theta_m);
+  } else if (calibration_.mechanical == MechanicalCorrection::kTable) {
+    err = table_error_deg(calibration_.table, theta_m);
   }
   const double pos_c = st.position_deg - err;  // corrected continuous field angle
 
   // --- tracking filter (type-2 PLL / alpha-beta on the corrected position) -------------------
-  const double dt = has_last_t_ ? s.t_s - last_t_ : 0.0;
   if (!pll_init_) {
     pll_pos_ = pos_c;
     pll_vel_ = 0.0;
@@ -260,35 +278,42 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
     pll_pos_ = pos_c;
     pll_rebase_ = false;
   } else if (dt > 0.0) {
-    double wn = kTwoPi * config_.velocity_bandwidth_hz;
+    double wn = pll_wn_;
     if (wn * dt > 0.5) wn = 0.5 / dt;
-    constexpr double kZeta = 0.7071067811865476;
+    constexpr double kTwoZeta = 1.4142135623730951;  // ζ = 1/√2
     const double pred = pll_pos_ + pll_vel_ * dt;
     const double e = pos_c - pred;
-    pll_pos_ = pred + 2.0 * kZeta * wn * dt * e;
+    pll_pos_ = pred + kTwoZeta * wn * dt * e;
     pll_vel_ += wn * wn * dt * e;
   }
   last_t_ = s.t_s;
   has_last_t_ = true;
 
   // --- user mapping: direction, zero, turns ---------------------------------------------------
+  AngleOutput out;
+  out.t_s = s.t_s;
+  out.radius = r;
+  constexpr double kInv360 = 1.0 / 360.0;
   const double u = direction_ * pos_c - zero_deg_;
   if (!user_offset_set_) {
-    user_turn_offset_deg_ = -360.0 * std::floor(u / 360.0);
+    user_turn_offset_deg_ = -360.0 * fast_floor(u * kInv360);
     user_offset_set_ = true;
   } else if (rebase_user_) {
     user_turn_offset_deg_ +=
-        360.0 * std::round((last_.position_deg - (u + user_turn_offset_deg_)) / 360.0);
+        360.0 * fast_round((last_.position_deg - (u + user_turn_offset_deg_)) * kInv360);
     rebase_user_ = false;
   }
   const double pos = u + user_turn_offset_deg_;
-  double fl = std::floor(pos / 360.0);
+  double fl = fast_floor(pos * kInv360);
   double angle = pos - 360.0 * fl;
   if (angle >= 360.0) {
     angle -= 360.0;
     fl += 1.0;
+  } else if (angle < 0.0) {
+    angle += 360.0;
+    fl -= 1.0;
   }
-  if (angle < 0.0) angle = 0.0;
+  if (angle >= 360.0 || angle < 0.0) angle = 0.0;  // rounding at the seam
   out.angle_deg = angle;
   out.position_deg = pos;
   out.turns = static_cast<std::int32_t>(std::clamp(fl, -2147483648.0, 2147483647.0));
@@ -296,8 +321,7 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
 
   // --- online offset estimate: exponentially weighted circle fit (Kåsa) --------------------
   {
-    const double tau = config_.offset_time_constant_s;
-    double a = (tau > 0.0 && dt > 0.0) ? dt / tau : 1.0;
+    double a = (offset_inv_tau_ > 0.0 && dt > 0.0) ? dt * offset_inv_tau_ : 1.0;
     a = std::min(a, 1.0);
     const double b = 1.0 - a;
     const double x = p.c, y = p.s, z = x * x + y * y;
@@ -312,32 +336,13 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
     m_z_ = b * m_z_ + a * z;
     if (offset_solve_countdown_ == 0) {
       offset_solve_countdown_ = 8;
-      const double iw = 1.0 / m_w_;
-      const double mx = m_x_ * iw, my = m_y_ * iw, mz = m_z_ * iw;
-      const double cxx = m_xx_ * iw - mx * mx;
-      const double cxy = m_xy_ * iw - mx * my;
-      const double cyy = m_yy_ * iw - my * my;
-      const double dx = m_xz_ * iw - mx * mz;
-      const double dy = m_yz_ * iw - my * mz;
-      const double tr = cxx + cyy;
-      const double lmin = 0.5 * (tr - std::sqrt((cxx - cyy) * (cxx - cyy) + 4.0 * cxy * cxy));
-      const double det = cxx * cyy - cxy * cxy;
-      // Only with enough arc in the window (a half circle gives λmin ≈ 0.095·r²).
-      if (lmin >= 0.08 * mz && det > 0.0) {
-        // Centre (a, b) on the (c, s) axes → raw volts: δcos = A_cos·a,
-        // δsin = A_sin·(b·cos β + a·sin β) (inverse of ElectricalCorrection::apply).
-        const double ca = 0.5 * (dx * cyy - dy * cxy) / det;
-        const double cb = 0.5 * (cxx * dy - cxy * dx) / det;
-        const ElectricalParams& ep = electrical_.params();
-        drift_cos_v_ = ep.amplitude_cos * ca;
-        drift_sin_v_ = ep.amplitude_sin * (cb * std::cos(ep.beta_rad) + ca * std::sin(ep.beta_rad));
-      }
+      solve_offset();
     }
     --offset_solve_countdown_;
     out.offset_drift_cos_v = drift_cos_v_;
     out.offset_drift_sin_v = drift_sin_v_;
-    if (std::fabs(out.offset_drift_sin_v) > config_.offset_drift_limit_v ||
-        std::fabs(out.offset_drift_cos_v) > config_.offset_drift_limit_v) {
+    if (std::fabs(drift_sin_v_) > config_.offset_drift_limit_v ||
+        std::fabs(drift_cos_v_) > config_.offset_drift_limit_v) {
       flags |= health::kOffsetDrift;
     }
   }
@@ -346,6 +351,28 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   out.valid = true;
   last_ = out;
   return out;
+}
+
+void AngleProcessor::solve_offset() noexcept {
+  // Circle x² + y² = 2a·x + 2b·y + c through the weighted moments (centred form).
+  const double iw = 1.0 / m_w_;
+  const double mx = m_x_ * iw, my = m_y_ * iw, mz = m_z_ * iw;
+  const double cxx = m_xx_ * iw - mx * mx;
+  const double cxy = m_xy_ * iw - mx * my;
+  const double cyy = m_yy_ * iw - my * my;
+  const double dx = m_xz_ * iw - mx * mz;
+  const double dy = m_yz_ * iw - my * mz;
+  const double tr = cxx + cyy;
+  const double lmin = 0.5 * (tr - std::sqrt((cxx - cyy) * (cxx - cyy) + 4.0 * cxy * cxy));
+  const double det = cxx * cyy - cxy * cxy;
+  // Only with enough arc in the window (a half circle gives λmin ≈ 0.095·r²).
+  if (!(lmin >= 0.08 * mz && det > 0.0)) return;
+  // Centre (a, b) on the (c, s) axes → raw volts: δcos = A_cos·a, δsin = A_sin·(b·cos β +
+  // a·sin β) (the inverse of ElectricalCorrection::apply).
+  const double ca = 0.5 * (dx * cyy - dy * cxy) / det;
+  const double cb = 0.5 * (cxx * dy - cxy * dx) / det;
+  drift_cos_v_ = amp_cos_ * ca;
+  drift_sin_v_ = amp_sin_ * (cb * cos_beta_ + ca * sin_beta_);
 }
 
 template AngleOutput AngleProcessor::run<false>(const Sample&) noexcept;

@@ -16,9 +16,11 @@
 //                      recent samples span enough arc (the offset is unobservable at rest)
 //   kHallMismatch      the Hall quadrant disagrees with the angle by more than
 //                      hall_tolerance_deg for hall_mismatch_samples samples in a row
-//   kSaturated         a single-ended output within saturation_margin_v of 0 V or Vcc
+//   kSaturated         a single-ended output below rail_margin_fraction·Vcc or above
+//                      (1 − rail_margin_fraction)·Vcc (at a rail: ADC clipping, short)
 //   kDiagnosticBand    a single-ended output below diag_band_low_fraction·Vcc or above
-//                      diag_band_high_fraction·Vcc (and not saturated)
+//                      diag_band_high_fraction·Vcc and not at a rail (the device's fault
+//                      mode; defaults match calib/sim: band 2–10 % and 90–98 %)
 //   kSignalStuck       all four outputs unchanged (≤ stuck_epsilon_v) for ≥ stuck_timeout_s
 //   kNotCalibrated     Calibration::calibrated is false
 // valid = false on kRadiusOutOfRange, kSaturated, kDiagnosticBand, kSignalStuck: the angle,
@@ -47,7 +49,7 @@ struct AngleProcessorConfig {
   double offset_time_constant_s = 0.5;
   double hall_tolerance_deg = 45.0;
   std::uint32_t hall_mismatch_samples = 4;
-  double saturation_margin_v = 0.02;
+  double rail_margin_fraction = 0.02;
   double diag_band_low_fraction = 0.1;
   double diag_band_high_fraction = 0.9;
   double stuck_timeout_s = 0.05;
@@ -103,8 +105,7 @@ class AngleProcessor {
   template <bool kReference>
   AngleOutput run(const Sample& s) noexcept;
   void prepare_calibration() noexcept;
-  [[nodiscard]] double mechanical_error_fast(double cos_t, double sin_t,
-                                             double theta_deg) const noexcept;
+  void solve_offset() noexcept;
   [[nodiscard]] double mechanical_error_reference(double theta_deg) const noexcept;
 
   AngleProcessorConfig config_;
@@ -136,6 +137,10 @@ class AngleProcessor {
   double m_w_ = 0.0, m_x_ = 0.0, m_y_ = 0.0, m_xx_ = 0.0, m_xy_ = 0.0, m_yy_ = 0.0;
   double m_xz_ = 0.0, m_yz_ = 0.0, m_z_ = 0.0;
   double drift_sin_v_ = 0.0, drift_cos_v_ = 0.0;  // last estimate, volts
+  double amp_sin_ = 1.0, amp_cos_ = 1.0, cos_beta_ = 1.0, sin_beta_ = 0.0;
+  double rail_lo_v_ = 0.0, rail_hi_v_ = 0.0, diag_lo_v_ = 0.0, diag_hi_v_ = 0.0;
+  double pll_wn_ = 0.0, offset_inv_tau_ = 0.0;
+  std::uint32_t hall_mismatch_samples_ = 1;
   std::uint32_t offset_solve_countdown_ = 0;
 
   // stuck detection

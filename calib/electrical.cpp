@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "calib/angle_coverage.hpp"
-#include "calib/fast_atan2.hpp"
+#include "calib/fast_math.hpp"
 
 namespace agw::calib {
 

@@ -14,26 +14,26 @@ std::expected<ElectricalFit, FitError> EllipseFit::fit(
     return std::unexpected(FitError::kTooFewSamples);
   }
 
-  // Pass 1: centre and scale for the normalisation (Halíř–Flusser need O(1) data).
-  double sx = 0.0, sy = 0.0;
+  // Pass 1: centre and scale for the normalisation (Halíř–Flusser need O(1) data). The
+  // variance from raw second moments is exact enough here: |mean| ≲ the RMS radius.
+  double sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0;
   for (const Sample& s : samples) {
     const double x = s.sin_diff();
     const double y = s.cos_diff();
-    if (!std::isfinite(x) || !std::isfinite(y)) return std::unexpected(FitError::kNonFiniteInput);
     sx += x;
     sy += y;
+    sxx += x * x;
+    syy += y * y;
   }
+  if (!std::isfinite(sx + sy + sxx + syy)) return std::unexpected(FitError::kNonFiniteInput);
   const double inv_n = 1.0 / static_cast<double>(n);
   const double mx = sx * inv_n;
   const double my = sy * inv_n;
-  double ss = 0.0;
-  for (const Sample& s : samples) {
-    const double dx = s.sin_diff() - mx;
-    const double dy = s.cos_diff() - my;
-    ss += dx * dx + dy * dy;
+  const double var = (sxx + syy) * inv_n - mx * mx - my * my;
+  const double scale = var > 0.0 ? std::sqrt(var) : 0.0;
+  if (!(scale > 1e-6 * (std::fabs(mx) + std::fabs(my)) + 1e-9)) {
+    return std::unexpected(FitError::kInsufficientArc);  // the points do not move
   }
-  const double scale = std::sqrt(ss * inv_n);
-  if (!(scale > 0.0)) return std::unexpected(FitError::kInsufficientArc);
   const double inv_scale = 1.0 / scale;
 
   // Pass 2: the moments up to order 4 give the whole 6×6 scatter matrix of
@@ -117,6 +117,10 @@ std::expected<ElectricalFit, FitError> EllipseFit::fit(
 
   // Pass 3: quality figures.
   ElectricalFit out{p, assess_electrical(samples, p)};
+  const double mean_amp = 0.5 * (p.amplitude_sin + p.amplitude_cos);
+  if (!(out.quality.rms_radial_residual_v <= options_.max_relative_residual * mean_amp)) {
+    return std::unexpected(FitError::kNotAnEllipse);
+  }
   if (out.quality.arc_coverage_deg < options_.min_arc_deg) {
     return std::unexpected(FitError::kInsufficientArc);
   }

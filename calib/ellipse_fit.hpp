@@ -23,13 +23,18 @@ struct EllipseFitOptions {
   std::size_t min_samples = 16;
   double min_arc_deg = 60.0;   ///< electrical arc below which the fit is refused
   double max_beta_deg = 30.0;  ///< |β| above this is "not an ellipse of this sensor"
+  /// RMS radial residual / mean amplitude above this is "not an ellipse" (the direct fit always
+  /// returns an ellipse, also for points on a hyperbola or a scatter). Noise of 0.5 mV gives
+  /// 0.04 %, a 1 % bridge 3rd harmonic ≈ 1 %.
+  double max_relative_residual = 0.05;
 };
 
 class EllipseFit {
  public:
   explicit EllipseFit(const EllipseFitOptions& options = {}) noexcept : options_(options) {}
 
-  /// Errors: kTooFewSamples, kNonFiniteInput, kNotAnEllipse, kInsufficientArc.
+  /// Errors: kTooFewSamples, kNonFiniteInput, kNotAnEllipse (no ellipse, |β| or residual
+  /// above the limits), kInsufficientArc (arc below min_arc_deg, or no motion at all).
   [[nodiscard]] std::expected<ElectricalFit, FitError> fit(
       std::span<const Sample> samples) const noexcept;
 

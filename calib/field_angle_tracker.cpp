@@ -2,12 +2,10 @@
 
 #include <cmath>
 
-#include "calib/fast_atan2.hpp"
+#include "calib/fast_math.hpp"
 
 namespace agw::calib {
 namespace {
-
-constexpr double kRadToDeg = 57.29577951308232;
 
 // The half (0: θ = θ180, 1: θ = θ180 + 180°) from the Hall bits, each read ≥ 45° away from its
 // switching edge (datasheet pseudo-code).
@@ -17,10 +15,8 @@ int hall_half(double half_deg, bool q0, bool q1) noexcept {
   return q1 ? 0 : 1;                                            // near 180°: Q1 = 0 → near 360°
 }
 
-double wrap360(double deg) noexcept {
-  double w = deg - 360.0 * std::floor(deg / 360.0);
-  return w >= 360.0 ? 0.0 : w;
-}
+constexpr double kInv360 = 1.0 / 360.0;
+constexpr double kInv180 = 1.0 / 180.0;  // p = half + 180·k
 
 // Difference of two 11-bit two's-complement counter readings, in [−1024, 1023].
 std::int32_t counter_delta(std::int32_t now, std::int32_t before) noexcept {
@@ -32,19 +28,12 @@ std::int32_t counter_delta(std::int32_t now, std::int32_t before) noexcept {
 
 }  // namespace
 
-double half_angle_deg(const CorrectedPoint& p) noexcept {
-  double h = 0.5 * fast_atan2(p.s, p.c) * kRadToDeg;  // (−90, 90]
-  if (h < 0.0) h += 180.0;
-  if (h >= 180.0) h -= 180.0;
-  return h;
-}
-
 void FieldAngleTracker::reset() noexcept {
   const FieldAngleTrackerConfig c = config_;
   *this = FieldAngleTracker(c);
 }
 
-FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexcept {
+FieldAngleStep FieldAngleTracker::update_general(double half_deg, const Sample& s) noexcept {
   FieldAngleStep st;
   const bool use_counter = config_.use_quadrant_counter && s.has_quadrant_count;
   bool count_changed = false;
@@ -81,7 +70,7 @@ FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexc
           (use_counter && anchor_valid_)
               ? anchor_position_deg_ + 90.0 * static_cast<double>(count_unwrapped_ - anchor_count_)
               : position_deg_ + rate_dps_ * dt_pred;
-      p = theta360 + 360.0 * std::round((ref - theta360) / 360.0);
+      p = theta360 + 360.0 * fast_round((ref - theta360) * kInv360);
     }
     if (use_counter) {
       anchor_position_deg_ = p;
@@ -93,12 +82,12 @@ FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexc
     locked_ = true;
   } else {
     const double pred = position_deg_ + rate_dps_ * dt_pred;
-    p = half_deg + 180.0 * std::round((pred - half_deg) / 180.0);
+    p = half_deg + 180.0 * fast_round((pred - half_deg) * kInv180);
     if (use_counter && count_changed) {
       if (anchor_valid_) {
         const double p_cnt =
             anchor_position_deg_ + 90.0 * static_cast<double>(count_unwrapped_ - anchor_count_);
-        const double p2 = p + 360.0 * std::round((p_cnt - p) / 360.0);
+        const double p2 = p + 360.0 * fast_round((p_cnt - p) * kInv360);
         if (p2 != p) {
           st.counter_corrected = true;
           p = p2;
@@ -115,13 +104,7 @@ FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexc
   position_deg_ = p;
   last_t_s_ = s.t_s;
 
-  const double theta360 = wrap360(p);
-  const double centre = 90.0 * hall_quadrant(s.q0, s.q1) + 45.0;
-  double d = std::fabs(theta360 - centre);
-  if (d > 180.0) d = 360.0 - d;
-  st.hall_consistent = d <= 45.0 + config_.hall_tolerance_deg;
-  st.position_deg = p;
-  st.half_turns = std::llround((p - half_deg) / 180.0);
+  finish(st, half_deg, fast_round((p - half_deg) * kInv180), s);
   return st;
 }
 
@@ -138,7 +121,7 @@ std::expected<void, FitError> measured_angles(std::span<const Sample> samples,
     if (!std::isfinite(p.c) || !std::isfinite(p.s) || !std::isfinite(samples[i].t_s)) {
       return std::unexpected(FitError::kNonFiniteInput);
     }
-    out_deg[i] = tracker.update(half_angle_deg(p), samples[i]).position_deg;
+    out_deg[i] = tracker.update(half_angle(p, 0.0).deg, samples[i]).position_deg;
   }
   return {};
 }

@@ -17,11 +17,13 @@
 //    continuity alone would guess. Without a counter, turns come from unwrapping.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <expected>
 #include <span>
 
 #include "calib/electrical.hpp"
+#include "calib/fast_math.hpp"
 #include "calib/fit_error.hpp"
 #include "calib/types.hpp"
 
@@ -61,6 +63,9 @@ class FieldAngleTracker {
   [[nodiscard]] double position_deg() const noexcept { return position_deg_; }
 
  private:
+  FieldAngleStep update_general(double half_angle_deg, const Sample& s) noexcept;
+  void finish(FieldAngleStep& st, double half_deg, double k, const Sample& s) const noexcept;
+
   FieldAngleTrackerConfig config_;
   bool locked_ = false;
   bool has_position_ = false;
@@ -75,8 +80,50 @@ class FieldAngleTracker {
   double anchor_position_deg_ = 0.0;
 };
 
-/// The half-angle θ180 in [0, 180) of a corrected point, degrees (fast_atan2).
-[[nodiscard]] double half_angle_deg(const CorrectedPoint& p) noexcept;
+/// The 180°-unique angle of a corrected point (c, s) = r·(cos 2θ, sin 2θ), r = |(c, s)|:
+///   deg  θ180 in [0, 180) (fast_atan2),
+///   cos, sin of θa = φ/2 in (−90°, 90°] from the half-angle formulas (no trigonometric call),
+///   flipped: θ180 = θa + 180°·flipped.
+/// With a tracker step, cos/sin of θm = θ180 + 180°·half_turns are
+/// (−1)^(half_turns + flipped)·(cos, sin). r ≤ 0 gives cos = 1, sin = 0.
+struct HalfAngle {
+  double deg = 0.0;
+  double cos = 1.0;
+  double sin = 0.0;
+  bool flipped = false;
+};
+
+[[nodiscard]] inline HalfAngle half_angle(const CorrectedPoint& p, double r) noexcept {
+  constexpr double kRadToDeg = 57.29577951308232;
+  HalfAngle h;
+  h.deg = 0.5 * fast_atan2(p.s, p.c) * kRadToDeg;  // θa in (−90°, 90°]
+  if (h.deg < 0.0) {
+    h.deg += 180.0;
+    h.flipped = true;
+    if (h.deg >= 180.0) {  // θa = −tiny: that is the angle 0
+      h.deg = 0.0;
+      h.flipped = false;
+    }
+  }
+  if (r > 0.0) {
+    // (cos θa, sin θa) ∝ (r + c, s) ∝ (|s|, ±(r − c)): the form without cancellation.
+    if (p.c >= 0.0) {
+      const double inv = 1.0 / std::sqrt(2.0 * r * (r + p.c));
+      h.cos = (r + p.c) * inv;
+      h.sin = p.s * inv;
+    } else {
+      const double inv = 1.0 / std::sqrt(2.0 * r * (r - p.c));
+      h.sin = std::copysign((r - p.c) * inv, p.s);
+      h.cos = std::fabs(p.s) * inv;
+    }
+  }
+  return h;
+}
+
+/// θ180 only (degrees in [0, 180)).
+[[nodiscard]] inline double half_angle_deg(const CorrectedPoint& p) noexcept {
+  return half_angle(p, 0.0).deg;
+}
 
 /// Field angle of every sample, continuous in degrees: electrical correction, atan2,
 /// FieldAngleTracker — the run-time chain without mechanical correction. Errors:
@@ -84,5 +131,40 @@ class FieldAngleTracker {
 [[nodiscard]] std::expected<void, FitError> measured_angles(
     std::span<const Sample> samples, const ElectricalParams& electrical, std::span<double> out_deg,
     const FieldAngleTrackerConfig& config = {}) noexcept;
+
+// ---- the per-sample step, inline (it runs at the sample rate) -------------------------------
+
+inline void FieldAngleTracker::finish(FieldAngleStep& st, double half_deg, double k,
+                                      const Sample& s) const noexcept {
+  const bool odd = (static_cast<std::int64_t>(k) & 1) != 0;
+  const double theta360 = odd ? half_deg + 180.0 : half_deg;
+  const double centre = 90.0 * hall_quadrant(s.q0, s.q1) + 45.0;
+  double d = std::fabs(theta360 - centre);
+  if (d > 180.0) d = 360.0 - d;
+  st.hall_consistent = d <= 45.0 + config_.hall_tolerance_deg;
+  st.position_deg = position_deg_;
+  st.half_turns = static_cast<std::int64_t>(k);
+}
+
+inline FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexcept {
+  const double dt = s.t_s - last_t_s_;
+  const bool counter = config_.use_quadrant_counter && s.has_quadrant_count;
+  // Locked, a normal time step and no counter event: continuity. Everything else (lock, gap,
+  // time not increasing, counter change) takes the general path.
+  if (!locked_ || !(dt > 0.0 && dt <= config_.max_gap_s) || counter != has_counter_ ||
+      (counter && s.quadrant_count != last_count_)) [[unlikely]] {
+    return update_general(half_deg, s);
+  }
+  constexpr double kInv180 = 1.0 / 180.0;
+  const double pred = position_deg_ + rate_dps_ * dt;
+  const double k = fast_round((pred - half_deg) * kInv180);
+  const double p = half_deg + 180.0 * k;
+  rate_dps_ += 0.25 * ((p - position_deg_) / dt - rate_dps_);
+  position_deg_ = p;
+  last_t_s_ = s.t_s;
+  FieldAngleStep st;
+  finish(st, half_deg, k, s);
+  return st;
+}
 
 }  // namespace agw::calib

@@ -15,21 +15,26 @@ namespace {
 constexpr double kDegToRad = 0.017453292519943295;
 constexpr int kMaxUnknowns = 2 + 2 * static_cast<int>(kMaxHarmonics);
 
-// cos(kθ), sin(kθ) for k = 1..max_order by complex multiplication (one sincos per sample).
-void harmonic_powers(double theta_deg, unsigned max_order,
+// cos(kθ), sin(kθ) for k = 1..max_order from cos θ, sin θ: z^k = z^⌊k/2⌋·z^⌈k/2⌉.
+void harmonic_powers(double c1, double s1, unsigned max_order,
                      std::array<double, kMaxHarmonicOrder + 1>& ck,
                      std::array<double, kMaxHarmonicOrder + 1>& sk) noexcept {
-  const double c1 = std::cos(theta_deg * kDegToRad);
-  const double s1 = std::sin(theta_deg * kDegToRad);
-  double c = c1, s = s1;
-  ck[1] = c;
-  sk[1] = s;
+  ck[1] = c1;
+  sk[1] = s1;
+  if (max_order <= 8) {  // the default orders, straight-line
+    ck[2] = c1 * c1 - s1 * s1, sk[2] = 2.0 * c1 * s1;
+    ck[3] = ck[2] * c1 - sk[2] * s1, sk[3] = sk[2] * c1 + ck[2] * s1;
+    ck[4] = ck[2] * ck[2] - sk[2] * sk[2], sk[4] = 2.0 * ck[2] * sk[2];
+    ck[5] = ck[4] * c1 - sk[4] * s1, sk[5] = sk[4] * c1 + ck[4] * s1;
+    ck[6] = ck[4] * ck[2] - sk[4] * sk[2], sk[6] = sk[4] * ck[2] + ck[4] * sk[2];
+    ck[7] = ck[4] * ck[3] - sk[4] * sk[3], sk[7] = sk[4] * ck[3] + ck[4] * sk[3];
+    ck[8] = ck[4] * ck[4] - sk[4] * sk[4], sk[8] = 2.0 * ck[4] * sk[4];
+    return;
+  }
   for (unsigned k = 2; k <= max_order; ++k) {
-    const double cn = c * c1 - s * s1;
-    s = s * c1 + c * s1;
-    c = cn;
-    ck[k] = c;
-    sk[k] = s;
+    const unsigned a = k >> 1, b = k - a;
+    ck[k] = ck[a] * ck[b] - sk[a] * sk[b];
+    sk[k] = sk[a] * ck[b] + ck[a] * sk[b];
   }
 }
 
@@ -144,19 +149,32 @@ std::expected<HarmonicSolution, FitError> solve_harmonics(
   const double half_span = 0.5 * (t1 - t0);
   const double inv_half_span = half_span > 0.0 ? 1.0 / half_span : 0.0;
 
-  // Normal equations, upper triangle, fixed storage (no allocation).
+  // Normal equations in fixed storage (no allocation). Design-matrix rows are collected in
+  // blocks of kBatch and added with a symmetric rank-k update (Eigen's SYRK kernel), which is
+  // several times faster than a rank-1 update per sample.
+  constexpr int kBatch = 64;
   Eigen::Matrix<double, kMaxUnknowns, kMaxUnknowns> ata;
   Eigen::Matrix<double, kMaxUnknowns, 1> atb;
+  Eigen::Matrix<double, kMaxUnknowns, kBatch> block;
+  Eigen::Matrix<double, kBatch, 1> yb;
   ata.setZero();
   atb.setZero();
+  block.setZero();
+  int filled = 0;
+  auto flush = [&]() noexcept {
+    if (filled == 0) return;
+    const auto r = block.topLeftCorner(nu, filled);
+    ata.topLeftCorner(nu, nu).selfadjointView<Eigen::Lower>().rankUpdate(r);
+    atb.head(nu).noalias() += r * yb.head(filled);
+    filled = 0;
+  };
   std::array<double, kMaxHarmonicOrder + 1> ck{}, sk{};
-  std::array<double, kMaxUnknowns> row{};
   AngleCoverage coverage;
   double theta_min = INFINITY, theta_max = -INFINITY, y_min = INFINITY, y_max = -INFINITY;
   double y_first = 0.0;
 
   walk_record(samples, electrical, reference,
-              [&](std::size_t i, double t, double theta, double y) noexcept {
+              [&](std::size_t i, double t, double theta, double y, double ct, double st) noexcept {
                 if (i == 0) y_first = y;
                 y -= y_first;  // conditioning: the constant goes into θ0
                 theta_min = std::min(theta_min, theta);
@@ -164,20 +182,18 @@ std::expected<HarmonicSolution, FitError> solve_harmonics(
                 y_min = std::min(y_min, y);
                 y_max = std::max(y_max, y);
                 coverage.add(theta);
-                harmonic_powers(theta, max_order, ck, sk);
-                row[0] = 1.0;
-                if (constant_speed) row[1] = (t - t_ref) * inv_half_span;
+                harmonic_powers(ct, st, max_order, ck, sk);
+                double* col = &block(0, filled);
+                col[0] = 1.0;
+                if (constant_speed) col[1] = (t - t_ref) * inv_half_span;
                 for (unsigned h = 0; h < nh; ++h) {
-                  row[static_cast<std::size_t>(lin) + 2 * h] = ck[order_list[h]];
-                  row[static_cast<std::size_t>(lin) + 2 * h + 1] = sk[order_list[h]];
+                  col[lin + 2 * static_cast<int>(h)] = ck[order_list[h]];
+                  col[lin + 2 * static_cast<int>(h) + 1] = sk[order_list[h]];
                 }
-                for (int a = 0; a < nu; ++a) {
-                  const double ra = row[static_cast<std::size_t>(a)];
-                  for (int b = a; b < nu; ++b)
-                    ata(a, b) += ra * row[static_cast<std::size_t>(b)];
-                  atb(a) += ra * y;
-                }
+                yb(filled) = y;
+                if (++filled == kBatch) flush();
               });
+  flush();
 
   HarmonicSolution sol;
   MechanicalFitQuality& q = sol.result.quality;
@@ -199,7 +215,7 @@ std::expected<HarmonicSolution, FitError> solve_harmonics(
   // Jacobi-scaled LDLT on the used block.
   using Dyn = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
   using DynV = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
-  Dyn n = ata.topLeftCorner(nu, nu).selfadjointView<Eigen::Upper>();
+  Dyn n = ata.topLeftCorner(nu, nu).selfadjointView<Eigen::Lower>();
   DynV rhs = atb.head(nu);
   DynV scale(nu);
   for (int a = 0; a < nu; ++a) {
@@ -237,8 +253,8 @@ std::expected<HarmonicSolution, FitError> solve_harmonics(
   // Pass 2: residuals after correction.
   double sum_sq = 0.0, peak = 0.0;
   walk_record(samples, electrical, reference,
-              [&](std::size_t, double t, double theta, double y) noexcept {
-                harmonic_powers(theta, max_order, ck, sk);
+              [&](std::size_t, double t, double, double y, double ct, double st) noexcept {
+                harmonic_powers(ct, st, max_order, ck, sk);
                 double e = 0.0;
                 for (unsigned h = 0; h < nh; ++h) {
                   e += hc.cos_coef[h] * ck[order_list[h]] + hc.sin_coef[h] * sk[order_list[h]];

@@ -22,8 +22,9 @@ namespace agw::calib::detail {
     std::span<const Sample> samples, const ElectricalParams& electrical,
     const AngleReference& reference, std::size_t min_samples) noexcept;
 
-/// Walks the record: f(i, t_s, theta_m_continuous_deg, y_deg) where y is the quantity the
-/// mechanical model explains — θm itself (constant speed) or θm − unwrapped reference (column).
+/// Walks the record: f(i, t_s, theta_m_continuous_deg, y_deg, cos θm, sin θm) where y is the
+/// quantity the mechanical model explains — θm itself (constant speed) or θm − unwrapped
+/// reference (column). cos/sin come from the half-angle formulas (as at run time).
 template <class F>
 void walk_record(std::span<const Sample> samples, const ElectricalParams& electrical,
                  const AngleReference& reference, F&& f) noexcept {
@@ -32,7 +33,11 @@ void walk_record(std::span<const Sample> samples, const ElectricalParams& electr
   double ref_unwrapped = 0.0, ref_last = 0.0;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const Sample& s = samples[i];
-    const double theta = tracker.update(half_angle_deg(corr.apply(s)), s).position_deg;
+    const CorrectedPoint p = corr.apply(s);
+    const HalfAngle h = half_angle(p, std::sqrt(p.c * p.c + p.s * p.s));
+    const FieldAngleStep st = tracker.update(h.deg, s);
+    const double theta = st.position_deg;
+    const double sign = ((st.half_turns + (h.flipped ? 1 : 0)) & 1) != 0 ? -1.0 : 1.0;
     double y = theta;
     if (!reference.is_constant_speed()) {
       const double r = reference.reference_deg[i];
@@ -47,7 +52,7 @@ void walk_record(std::span<const Sample> samples, const ElectricalParams& electr
       ref_last = r;
       y = theta - ref_unwrapped;
     }
-    f(i, s.t_s, theta, y);
+    f(i, s.t_s, theta, y, sign * h.cos, sign * h.sin);
   }
 }
 

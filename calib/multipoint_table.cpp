@@ -169,7 +169,7 @@ std::expected<MultipointFitResult, FitError> MultipointTableBuilder::fit(
     j1 = (j0 + 1) % points;
   };
   detail::walk_record(samples, electrical, reference,
-                      [&](std::size_t, double t, double theta, double y) noexcept {
+                      [&](std::size_t, double t, double theta, double y, double, double) noexcept {
                         const double err = y - detail::baseline_deg(*line, t);
                         std::size_t j0 = 0, j1 = 0;
                         double f = 0.0;
@@ -205,13 +205,13 @@ std::expected<MultipointFitResult, FitError> MultipointTableBuilder::fit(
 
   // Residuals after correction.
   double sum_sq = 0.0, peak = 0.0;
-  detail::walk_record(
-      samples, electrical, reference, [&](std::size_t, double t, double theta, double y) noexcept {
-        const double r =
-            y - detail::baseline_deg(*line, t) - mean - table_error_deg(out.table, theta);
-        sum_sq += r * r;
-        peak = std::max(peak, std::fabs(r));
-      });
+  detail::walk_record(samples, electrical, reference,
+                      [&](std::size_t, double t, double theta, double y, double, double) noexcept {
+                        const double r = y - detail::baseline_deg(*line, t) - mean -
+                                         table_error_deg(out.table, theta);
+                        sum_sq += r * r;
+                        peak = std::max(peak, std::fabs(r));
+                      });
   out.quality = line->result.quality;
   out.quality.rms_residual_deg = std::sqrt(sum_sq / static_cast<double>(samples.size()));
   out.quality.peak_residual_deg = peak;

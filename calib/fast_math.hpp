@@ -1,4 +1,5 @@
-// calib/fast_atan2.hpp — a polynomial atan2 for the per-sample path.
+// calib/fast_math.hpp — the elementary functions of the per-sample path without libm calls
+// (on baseline x86-64 even std::floor/std::round are library calls).
 //
 // Contract: fast_atan2(y, x) returns the angle of (x, y) in radians in [−π, π], like
 // std::atan2, with |error| ≤ kFastAtan2MaxErrorRad (3.8e-8 rad = 2.2e-6°) for every finite
@@ -7,6 +8,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 
 namespace agw::calib {
 
@@ -35,6 +37,18 @@ inline constexpr double kFastAtan2MaxErrorRad = 4.0e-8;
   if (swap) a = 0.5 * kPi - a;
   if (x < 0.0) a = kPi - a;
   return std::copysign(a, y);
+}
+
+/// floor(x) for finite x; exact (falls back to std::floor beyond ±2^52, and for NaN/inf).
+[[nodiscard]] inline double fast_floor(double x) noexcept {
+  if (!(std::fabs(x) < 4503599627370496.0)) return std::floor(x);
+  const double t = static_cast<double>(static_cast<std::int64_t>(x));
+  return t > x ? t - 1.0 : t;
+}
+
+/// Nearest integer, halves rounded up (floor(x + 0.5)); enough for branch selection.
+[[nodiscard]] inline double fast_round(double x) noexcept {
+  return fast_floor(x + 0.5);
 }
 
 }  // namespace agw::calib

@@ -1,0 +1,11 @@
+# calib/bench — accuracy evaluation (calib-accuracy) and the Google Benchmarks of agw_calib.
+
+# The evaluation harness, shared with calib/tests (accuracy test).
+add_library(agw_calib_accuracy STATIC accuracy.cpp)
+target_link_libraries(agw_calib_accuracy PUBLIC agw_calib agw_calib_sim agw_warnings)
+
+add_executable(calib-accuracy calib_accuracy.cpp)
+target_link_libraries(calib-accuracy PRIVATE agw_calib_accuracy agw_warnings)
+
+# Google Benchmarks (acceptance 5): each against a naive baseline in the same run.
+agw_add_benchmark(calib_bench SOURCES calib_bench.cpp LIBS agw_calib_accuracy Eigen3::Eigen)

@@ -1,0 +1,128 @@
+#include "calib/bench/accuracy.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "calib/sim/scenarios.hpp"
+
+namespace agw::calib::bench {
+
+ErrorFigures evaluate(const Calibration& calibration, std::span<const Sample> samples,
+                      std::span<const sim::Truth> truth, const AngleProcessorConfig& config) {
+  AngleProcessor proc(calibration, config);
+  std::vector<double> err(samples.size(), NAN);
+  std::array<double, 360> sum{};
+  std::array<std::size_t, 360> cnt{};
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const AngleOutput o = proc.process(samples[i]);
+    if (!o.valid) continue;
+    const double e = o.position_deg - truth[i].shaft_deg;
+    err[i] = e;
+    double w = std::fmod(truth[i].shaft_deg, 360.0);
+    if (w < 0.0) w += 360.0;
+    const auto b = static_cast<std::size_t>(w) % 360;
+    sum[b] += e;
+    ++cnt[b];
+  }
+  ErrorFigures f;
+  double c = 0.0;
+  for (std::size_t b = 0; b < 360; ++b) {
+    if (cnt[b] == 0) continue;
+    c += sum[b] / static_cast<double>(cnt[b]);
+    ++f.bins;
+  }
+  if (f.bins == 0) return f;
+  c /= static_cast<double>(f.bins);
+  for (std::size_t b = 0; b < 360; ++b) {
+    if (cnt[b] == 0) continue;
+    f.peak_systematic_deg =
+        std::fmax(f.peak_systematic_deg, std::fabs(sum[b] / static_cast<double>(cnt[b]) - c));
+  }
+  double ss = 0.0;
+  for (double e : err) {
+    if (std::isnan(e)) continue;
+    ss += (e - c) * (e - c);
+    f.peak_abs_deg = std::fmax(f.peak_abs_deg, std::fabs(e - c));
+    ++f.samples;
+  }
+  f.rms_deg = std::sqrt(ss / static_cast<double>(f.samples));
+  return f;
+}
+
+Record simulate_named(const std::string& name) {
+  auto sc = sim::named_scenario(name);
+  if (!sc) {
+    std::fprintf(stderr, "calib bench: no simulator scenario named '%s'\n", name.c_str());
+    std::abort();
+  }
+  Record r;
+  auto s = sim::simulate(*sc, &r.truth);
+  if (!s) {
+    std::fprintf(stderr, "calib bench: scenario '%s' invalid: %s: %s\n", name.c_str(),
+                 s.error().field.c_str(), s.error().message.c_str());
+    std::abort();
+  }
+  r.samples = std::move(*s);
+  return r;
+}
+
+std::vector<AccuracyRow> accuracy_table() {
+  const Record cal = simulate_named("app-note");
+  const Record eval = simulate_named("app-note-eval");
+  std::vector<double> shaft(cal.truth.size());
+  for (std::size_t i = 0; i < shaft.size(); ++i)
+    shaft[i] = cal.truth[i].shaft_deg;
+
+  std::vector<AccuracyRow> rows;
+  auto add = [&](std::string method, const CalibrationRequest& req) {
+    AccuracyRow row;
+    row.method = std::move(method);
+    auto r = calibrate(cal.samples, req);
+    if (!r) {
+      row.error = std::string(to_string(r.error()));
+    } else {
+      row.figures = evaluate(r->calibration, eval.samples, eval.truth);
+    }
+    rows.push_back(std::move(row));
+  };
+  {
+    AccuracyRow row;
+    row.method = "none (datasheet defaults)";
+    row.figures = evaluate(Calibration{}, eval.samples, eval.truth);
+    rows.push_back(row);
+  }
+  CalibrationRequest req;
+  req.electrical = ElectricalMethod::kMinMax;
+  add("min/max only (app note eq 5-10)", req);
+  req.electrical = ElectricalMethod::kEllipse;
+  add("ellipse only", req);
+  req.mechanical = MechanicalCorrection::kHarmonic;
+  req.electrical = ElectricalMethod::kMinMax;
+  add("min/max + harmonics 1-8, constant speed", req);
+  req.electrical = ElectricalMethod::kEllipse;
+  add("ellipse + harmonics 1-8, constant speed", req);
+  req.mechanical = MechanicalCorrection::kTable;
+  req.table_points = 36;
+  add("ellipse + 36-point table, constant speed", req);
+  req.mechanical = MechanicalCorrection::kHarmonic;
+  req.reference = AngleReference::column(shaft);
+  add("ellipse + harmonics 1-8, encoder column", req);
+
+  {
+    // The floor: a perfect sensor with the same noise, calibrated with its true parameters.
+    const Record noise = simulate_named("noise-only");
+    const auto sc = sim::named_scenario("noise-only");
+    Calibration perfect;
+    perfect.calibrated = true;
+    perfect.electrical = sim::electrical_truth(sc->sensor.bridge);
+    AccuracyRow row;
+    row.method = "noise-only floor (perfect sensor, true parameters)";
+    row.figures = evaluate(perfect, noise.samples, noise.truth);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace agw::calib::bench

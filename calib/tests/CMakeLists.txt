@@ -1,0 +1,18 @@
+# calib/tests — agw_calib tests. Black-box API tests (api_*), internal tests (internal_*), the
+# accuracy acceptance test, and the allocation test (own binary: it replaces operator new).
+agw_add_gtest(agw_calib_api_tests
+  SOURCES api_electrical_test.cpp api_mechanical_test.cpp api_processor_test.cpp
+  LIBS agw_calib agw_calib_sim
+  LABELS calib)
+agw_add_gtest(agw_calib_internal_tests
+  SOURCES internal_math_test.cpp
+  LIBS agw_calib agw_calib_sim
+  LABELS calib)
+agw_add_gtest(agw_calib_accuracy_tests
+  SOURCES accuracy_test.cpp
+  LIBS agw_calib_accuracy
+  LABELS calib)
+agw_add_gtest(agw_calib_alloc_tests
+  SOURCES no_alloc_test.cpp
+  LIBS agw_calib agw_calib_sim
+  LABELS calib)

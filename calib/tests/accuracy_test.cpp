@@ -1,0 +1,44 @@
+// Issue 2, acceptance 2: calibrate on the app-note run (3 turns, constant speed), evaluate on a
+// different run (reversing sweeps ±3 turns). The figures are those of `calib-accuracy` (same
+// code, calib/bench/accuracy.hpp).
+#include "calib/bench/accuracy.hpp"
+
+#include <gtest/gtest.h>
+
+namespace agw::calib {
+namespace {
+
+const bench::AccuracyRow& row(const std::vector<bench::AccuracyRow>& rows, std::string_view m) {
+  for (const auto& r : rows) {
+    if (r.method.find(m) == 0) return r;
+  }
+  ADD_FAILURE() << "no row " << m;
+  return rows.front();
+}
+
+TEST(Accuracy, AppNoteScenario) {
+  const auto rows = bench::accuracy_table();
+  for (const auto& r : rows) {
+    EXPECT_TRUE(r.error.empty()) << r.method << ": " << r.error;
+    EXPECT_EQ(r.figures.bins, 360u) << r.method;  // every 1° bin evaluated
+  }
+  const auto& target = row(rows, "ellipse + harmonics 1-8, constant speed");
+  const auto& floor = row(rows, "noise-only floor");
+  // The target of the issue.
+  EXPECT_LE(target.figures.peak_systematic_deg, 0.01);
+  // The floor is what noise alone gives with this metric (bin means of ≈ 330 samples of
+  // 0.01° noise: ≈ 0.0006° each, peak of 360 ≈ 0.002°); the target row is within 2× of it.
+  EXPECT_LT(floor.figures.peak_systematic_deg, 0.004);
+  EXPECT_LT(target.figures.peak_systematic_deg, 2.0 * floor.figures.peak_systematic_deg + 0.001);
+  // Electrical calibration alone leaves the magnet's ≈ 3° 2nd harmonic: the harmonics matter.
+  EXPECT_GT(row(rows, "ellipse only").figures.peak_systematic_deg, 2.5);
+  EXPECT_GT(row(rows, "min/max only").figures.peak_systematic_deg, 2.5);
+  // Encoder reference: as good as constant speed on this bench.
+  EXPECT_LE(row(rows, "ellipse + harmonics 1-8, encoder column").figures.peak_systematic_deg, 0.01);
+  // 36-point table: linear interpolation of the 3° 2nd harmonic at 10° spacing (≤ 0.046°,
+  // halved by the least-squares nodes).
+  EXPECT_LT(row(rows, "ellipse + 36-point table").figures.peak_systematic_deg, 0.04);
+}
+
+}  // namespace
+}  // namespace agw::calib
