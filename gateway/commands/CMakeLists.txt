@@ -23,3 +23,8 @@ target_link_libraries(agw_gateway_calib_engine PUBLIC agw_gateway_commands agw_c
 agw_add_gtest(agw_gateway_calib_engine_tests
   SOURCES tests/calib_core_engine_test.cpp
   LIBS agw_gateway_calib_engine)
+
+# Own binary: it replaces the global operator new to count allocations.
+agw_add_gtest(agw_gateway_sampling_alloc_tests
+  SOURCES tests/sampling_path_alloc_test.cpp
+  LIBS agw_gateway_calib_engine OpenSSL::Crypto)

@@ -1,0 +1,90 @@
+// The sampling-thread calls (take_calibration, observe → CalibCoreEngine::feed) allocate nothing:
+// a counting global operator new in this test binary checks 10 000 samples after warm-up, while
+// a collection runs and while a new calibration is switched in.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "gateway/commands/calib_core_engine.hpp"
+#include "gateway/commands/tests/commands_test_support.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace agw::gateway {
+namespace {
+
+calib::Sample sample(int i) {
+  const double th = 0.01 * i;
+  calib::Sample s;
+  s.t_s = i * 1e-4;
+  s.sin_p = 1.65 + 0.99 * std::sin(2 * th);
+  s.sin_n = 1.65 - 0.99 * std::sin(2 * th);
+  s.cos_p = 1.65 + 0.99 * std::cos(2 * th);
+  s.cos_n = 1.65 - 0.99 * std::cos(2 * th);
+  s.q0 = std::sin(th) < 0;
+  s.q1 = std::cos(th) < 0;
+  return s;
+}
+
+TEST(SamplingPath, CounterCounts) {
+  const long before = g_allocations.load();
+  auto* volatile p = new int(1);
+  delete p;
+  EXPECT_EQ(g_allocations.load() - before, 1) << "the counting operator new is not in use";
+}
+
+TEST(SamplingPath, NoAllocationPerSample) {
+  ManualClock clock;
+  test::ScriptedRandom random;
+  SecuritySession security = SecuritySession::disabled(clock, random);
+  test::TempDir dir;
+  PosixFileSystem fs;
+  CalibrationStore store(dir.file("cal.json"), fs);
+  CalibCoreEngine engine(CalibCoreEngineConfig{4096});  // small: the decimation path runs too
+  test::RecordingSink sink;
+  test::ManualJobRunner jobs;
+  CommandStateMachine machine(engine, store, security, jobs, sink, clock, store.load());
+  machine.handle(StartCalibration{Method::kEllipse, 100, 0});
+  ASSERT_EQ(machine.state(), CalState::kCollecting);
+
+  for (int i = 0; i < 1000; ++i) {  // warm-up
+    (void)machine.take_calibration();
+    machine.observe(sample(i), 0.0, 0.0, true);
+  }
+  const long before = g_allocations.load();
+  long swaps = 0;
+  for (int i = 1000; i < 11000; ++i) {
+    if (i == 6000) {  // a calibration change arrives in the middle (control side, may allocate)
+      const long mark = g_allocations.load();
+      machine.handle(Abort{});
+      machine.handle(SetDirection{Direction::kCw});
+      machine.handle(ReadParameter{0});
+      g_allocations = mark;
+    }
+    if (machine.take_calibration() != nullptr) ++swaps;
+    machine.observe(sample(i), 0.0, 0.0, true);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0) << "allocations on the sampling path";
+  EXPECT_GT(engine.stride(), 1u) << "the test must cover the decimation";
+  EXPECT_EQ(swaps, 1) << "the new calibration must have been switched in once";
+}
+
+}  // namespace
+}  // namespace agw::gateway
