@@ -484,7 +484,7 @@ bool HwSource::finish_sample(std::int64_t t_ns, TiPins& pins, calib::Sample& out
 
 std::expected<std::size_t, std::error_code> HwSource::read(std::span<calib::Sample> out,
                                                            std::int64_t now_ns) noexcept {
-  if (!started_) return std::unexpected(make_error_code(HwErrc::kNotStarted));
+  if (!started_) return std::unexpected(make_error_code(SourceErrc::kNotStarted));
   if (!clock_known_) {
     clock_known_ = true;
     last_data_ns_ = now_ns;
@@ -618,7 +618,7 @@ std::expected<std::size_t, std::error_code> HwSource::read_polled(std::span<cali
 // ---------------------------------------------------------------------------- actions
 
 std::error_code HwSource::turns_action(TurnsAction a, std::int64_t now_ns) noexcept {
-  if (!started_) return HwErrc::kNotStarted;
+  if (!started_) return SourceErrc::kNotStarted;
   if (!cfg_.turns.enabled) return HwErrc::kConfigInvalid;
   if (auto ec = control_.begin(a, now_ns)) return ec;
   decoder_.reset();
@@ -627,7 +627,7 @@ std::error_code HwSource::turns_action(TurnsAction a, std::int64_t now_ns) noexc
 }
 
 std::error_code HwSource::set_sleep(bool asleep, std::int64_t now_ns) noexcept {
-  if (!started_) return HwErrc::kNotStarted;
+  if (!started_) return SourceErrc::kNotStarted;
   if (!sleep_out_) return HwErrc::kConfigInvalid;
   if (auto ec = sleep_out_->set(!asleep)) {  // SLEEP is active low at the sensor
     ++hw_.gpio_errors;

@@ -28,8 +28,6 @@ class HwCategory final : public std::error_category {
         return "no data from the IIO device";
       case HwErrc::kGpioUnavailable:
         return "GPIO chip or line unavailable";
-      case HwErrc::kNotStarted:
-        return "hw source not started";
       case HwErrc::kPathTooLong:
         return "path too long";
       case HwErrc::kBusy:

@@ -2,7 +2,8 @@
 // its latched status flags, its extra counters and the states of the TMAG6181 turn counter.
 //
 // Error codes are std::error_code values of category "agw.hw"; operating-system failures keep
-// their errno (std::system_category) so that messages say what the kernel said.
+// their errno (std::system_category) so that messages say what the kernel said. "Not started"
+// is the interface's SourceErrc::kNotStarted (gateway/source/sample_source.hpp).
 #pragma once
 
 #include <cstdint>
@@ -22,7 +23,6 @@ enum class HwErrc : int {
   kDeviceLost,         ///< the device vanished or failed while running (reconnect pending)
   kDataTimeout,        ///< no scan record for HwSourceConfig::data_timeout
   kGpioUnavailable,    ///< GPIO chip or line cannot be opened / requested
-  kNotStarted,         ///< read() or an action before a successful start()
   kPathTooLong,        ///< a sysfs or device path does not fit the fixed path buffer
   kBusy,               ///< a TURNS pulse sequence is already running
 };

@@ -77,7 +77,7 @@ bool SysfsDir::exists(const char* rel) const noexcept {
 
 std::expected<std::string_view, std::error_code> SysfsDir::read_text(
     const char* rel, std::span<char> buf) const noexcept {
-  if (fd_ < 0) return std::unexpected(make_error_code(HwErrc::kNotStarted));
+  if (fd_ < 0) return std::unexpected(std::make_error_code(std::errc::bad_file_descriptor));
   const int fd = ::openat(fd_, rel, O_RDONLY | O_CLOEXEC);
   if (fd < 0) return std::unexpected(errno_code());
   std::size_t used = 0;
@@ -112,7 +112,7 @@ std::expected<double, std::error_code> SysfsDir::read_double(const char* rel) co
 }
 
 std::error_code SysfsDir::write_text(const char* rel, std::string_view value) const noexcept {
-  if (fd_ < 0) return make_error_code(HwErrc::kNotStarted);
+  if (fd_ < 0) return std::make_error_code(std::errc::bad_file_descriptor);
   std::array<char, 256> buf{};
   if (value.size() + 1 > buf.size()) return make_error_code(HwErrc::kPathTooLong);
   std::memcpy(buf.data(), value.data(), value.size());
@@ -145,14 +145,14 @@ std::error_code SysfsDir::write_double(const char* rel, double value) const noex
 }
 
 std::expected<int, std::error_code> SysfsDir::open_attr(const char* rel) const noexcept {
-  if (fd_ < 0) return std::unexpected(make_error_code(HwErrc::kNotStarted));
+  if (fd_ < 0) return std::unexpected(std::make_error_code(std::errc::bad_file_descriptor));
   const int fd = ::openat(fd_, rel, O_RDONLY | O_CLOEXEC);
   if (fd < 0) return std::unexpected(errno_code());
   return fd;
 }
 
 std::error_code SysfsDir::list(EntryFn fn, void* ctx) const noexcept {
-  if (fd_ < 0) return make_error_code(HwErrc::kNotStarted);
+  if (fd_ < 0) return std::make_error_code(std::errc::bad_file_descriptor);
   // A private descriptor: getdents64 keeps a position, and fd_ is shared by the other calls.
   const int fd = ::openat(fd_, ".", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd < 0) return errno_code();
