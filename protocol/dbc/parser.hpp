@@ -5,7 +5,7 @@
 //    linear in the input size, the input size and the number of diagnostics are capped
 //    (ParseLimits), and there is no recursion.
 //  * `database` is present if and only if there is no diagnostic of severity kError.
-//  * Every diagnostic carries file:line:col and says what was expected.
+//  * Every diagnostic carries file:line:col and says what was expected; they come in file order.
 //  * Strict mode: the DBC spec plus layout checks (overlapping signals within a multiplexer group,
 //    signals outside the frame, duplicate message ids/names and signal names, ids out of range,
 //    references to unknown messages/signals). Tolerant mode accepts the real-world quirks listed

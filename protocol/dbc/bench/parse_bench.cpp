@@ -46,8 +46,8 @@ bool have_input(benchmark::State& state) {
 void BM_Parse_VehicleDbc(benchmark::State& state) {
   if (!have_input(state)) return;
   const std::string& text = vehicle_dbc();
-  const ParseOptions options{state.range(0) == 0 ? Mode::kStrict : Mode::kTolerant, "vehicle.dbc",
-                             {}};
+  const ParseOptions options{
+      state.range(0) == 0 ? Mode::kStrict : Mode::kTolerant, "vehicle.dbc", {}};
   for (auto _ : state) {
     ParseResult result = parse(text, options);
     if (!result.ok()) state.SkipWithError("vehicle.dbc did not parse");
@@ -127,7 +127,8 @@ void BM_Reference_SplitWords_VehicleDbc(benchmark::State& state) {
     while (std::getline(in, line)) {
       std::istringstream words(line);
       std::vector<std::string> tokens;
-      for (std::string w; words >> w;) tokens.push_back(std::move(w));
+      for (std::string w; words >> w;)
+        tokens.push_back(std::move(w));
       lines.push_back(std::move(tokens));
     }
     benchmark::DoNotOptimize(lines);

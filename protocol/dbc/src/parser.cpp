@@ -57,6 +57,14 @@ void DiagnosticSink::quirk(SourceLocation location, std::string message) {
 }
 
 std::vector<Diagnostic> DiagnosticSink::take() {
+  // The phases report in their own order; users read them in file order.
+  std::stable_sort(diagnostics_.begin(), diagnostics_.end(),
+                   [](const Diagnostic& a, const Diagnostic& b) {
+                     const auto key = [](const SourceLocation& l) {
+                       return std::pair(l.line == 0 ? UINT32_MAX : l.line, l.column);
+                     };
+                     return key(a.location) < key(b.location);
+                   });
   if (suppressed_ > 0) {
     diagnostics_.push_back(
         {Severity::kNote, file_, {}, fmt::format("{} more warnings not shown", suppressed_)});
@@ -499,13 +507,13 @@ class Parser {
   /// The ';' that ends a statement. A missing one before a new line with a keyword (or the end
   /// of the file) is a quirk.
   bool expect_semicolon(std::string_view statement) {
-    const std::uint32_t line_before = line_;
     skip_space();
     if (!eof() && peek() == ';') {
       advance();
       return true;
     }
-    if (eof() || (line_ != line_before && first_on_line() && keyword_here())) {
+    // A keyword first on its line is on a later line than the statement's own tokens.
+    if (eof() || (first_on_line() && keyword_here())) {
       sink_.quirk(here(),
                   fmt::format("expected ';' at the end of {}, found {}", statement, found()));
       return mode_ == Mode::kTolerant;
@@ -953,13 +961,8 @@ class Parser {
   bool parse_value_descriptions(std::vector<ValueDescription>& entries,
                                 std::string_view statement) {
     while (true) {
-      const std::uint32_t line_before = line_;
       skip_space();
-      if (!eof() && peek() == ';') {
-        advance();
-        return true;
-      }
-      if (eof() || (line_ != line_before && first_on_line() && keyword_here())) {
+      if (eof() || peek() == ';' || (first_on_line() && keyword_here())) {
         return expect_semicolon(statement);
       }
       const auto value = expect_int("a raw value or ';'");

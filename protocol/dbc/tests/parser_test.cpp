@@ -286,6 +286,17 @@ TEST(Diagnostics, SeveralErrorsAreReportedAndParsingResumesAtTheNextStatement) {
                 "t.dbc:6:17: error: expected the description of the value (a string), found ';'"}));
 }
 
+TEST(Diagnostics, ComeInFileOrderAcrossPhases) {
+  // The syntax error (line 4) is found before the overlap (line 3), which needs the whole file.
+  const ParseResult r = parse_text(
+      "BO_ 1 M: 8 X\n SG_ A : 0|8@1+ (1,0) [0|0] \"\" X\n SG_ B : 0|8@1+ (1,0) [0|0] \"\" X\n"
+      "BO_ x\n");
+  EXPECT_EQ(
+      of(r, Severity::kError),
+      (std::vector<std::string>{"t.dbc:3:2: error: signal 'B' overlaps signal 'A' in message 'M'",
+                                "t.dbc:4:5: error: expected a message id after BO_, found 'x'"}));
+}
+
 TEST(Diagnostics, UnterminatedStringPointsAtItsStart) {
   const ParseResult r = parse_text("VERSION \"1.0\"\nCM_ \"never closed;\n");
   ASSERT_FALSE(r.ok());
@@ -427,6 +438,12 @@ INSTANTIATE_TEST_SUITE_P(
                   "refers to node 'Ghost'"},
         QuirkCase{"MissingSemicolon", "CM_ \"x\"\nBO_ 1 M: 8 X\n", "2:1",
                   "expected ';' at the end of CM_"},
+        QuirkCase{"MissingSemicolonAfterChoices",
+                  "BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\nVAL_ 1 S 1 \"a\"\n"
+                  "CM_ \"x\";\n",
+                  "4:1", "expected ';' at the end of VAL_"},
+        QuirkCase{"MissingSemicolonAfterNameList", "BO_ 1 M: 8 X\nBO_TX_BU_ 1 : A,B\nBU_: A B\n",
+                  "3:1", "expected ';' at the end of BO_TX_BU_"},
         QuirkCase{"MissingTransmitter", "BO_ 1 M: 8\n", "1:11", "expected the transmitter"},
         QuirkCase{"MissingReceivers", "BO_ 1 M: 8 X\n SG_ A : 0|8@1+ (1,0) [0|0] \"\"\n", "2:31",
                   "expected the receivers of signal 'A'"},
