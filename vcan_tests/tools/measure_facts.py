@@ -216,34 +216,12 @@ def guest_timers(sender, logdir):
     }
 
 
-def guest_clock(logdir, n=20, spacing=0.25):
-    """Guest CLOCK_REALTIME minus the host's, bounded from both sides: hostfs creates the file
-    on the host synchronously, and the host stamps its mtime (coarse clock: a few ms steps)."""
-    lows, highs = [], []
-    for i in range(n):
-        path = logdir / f"clock-{i}"
-        t1 = time.time()
-        os.close(os.open(path, os.O_CREAT | os.O_WRONLY, 0o644))
-        t2 = time.time()
-        host = os.stat(path).st_mtime_ns / 1e9
-        lows.append(t1 - host)
-        highs.append(t2 - host)
-        time.sleep(spacing)
-    return {"samples over %.0f s" % (n * spacing): n,
-            "guest - host (ms), bounds of the first sample": [round(lows[0] * 1e3, 2),
-                                                                round(highs[0] * 1e3, 2)],
-            "guest - host (ms), lowest lower / highest upper bound": [
-                round(min(lows) * 1e3, 2), round(max(highs) * 1e3, 2)],
-            "host mtime granularity note": "host file timestamps use the coarse clock (jiffies)"}
-
-
 def guest_main(args):
     logdir = h.log_dir_for("measure_facts_" + args.guest)
     h.require_vcan("vcan0")
     out = {"mode": h.vcan_mode(), "loadavg at start": os.getloadavg()[0]}
     if args.guest in ("all", "basic"):
         out["syscall cost (us, getppid)"] = round(syscall_cost_us(), 2)
-        out["clock"] = guest_clock(logdir)
         out["can-utils and python-can"] = guest_can_utils(logdir)
         out["signals"] = guest_signals(logdir)
         out["link down/up/del (CAN_RAW)"] = guest_link_semantics()
@@ -279,18 +257,58 @@ def time_runs(argv, n):
     return r
 
 
-def stdout_latency():
-    """Host receive time minus the guest's CLOCK_REALTIME printed just before (s): the latency
-    of the guest's stdout path (tty, UML, relay) plus any clock offset."""
-    script = "for i in $(seq 15); do date +%s.%N; sleep 0.3; done"
-    p = subprocess.Popen([RUNNER, "--", "sh", "-c", script], stdout=subprocess.PIPE, text=True)
-    deltas = []
+CLOCK_PROBE = r"""
+import os, sys, time
+d, n = sys.argv[1], int(sys.argv[2])
+seen = set()
+while len(seen) < n:
+    for name in os.listdir(d):
+        if name.startswith("h") and name not in seen:
+            t = time.time()
+            seen.add(name)
+            print("seen", open(os.path.join(d, name)).read(), t, flush=True)
+    print("now", time.time(), flush=True)
+    time.sleep(0.002)
+"""
+
+
+def clock_offset(n=20):
+    """Guest CLOCK_REALTIME minus the host's, bounded from both directions:
+    host -> guest: the host writes its time into a new file, the guest notices it (polling);
+    guest -> host: the guest prints its time, the host reads it from vcan-run's stdout.
+    offset <= min(guest_seen - host_written) and offset >= -min(host_read - guest_printed)."""
+    d = h.log_dir_for("measure_facts_clock")
+    p = subprocess.Popen([RUNNER, "--", sys.executable, "-c", CLOCK_PROBE, str(d), str(n)],
+                         stdout=subprocess.PIPE, text=True)
+    ahead, behind = [], []
+    started = False
+
+    def writer():
+        for i in range(n):
+            (d / f"t{i}").write_text(repr(time.time()))
+            (d / f"t{i}").rename(d / f"h{i}")  # appears atomically, with the time inside
+            time.sleep(0.3)
+
+    w = threading.Thread(target=writer)
     for line in p.stdout:
-        deltas.append(time.time() - float(line))
+        rx = time.time()
+        parts = line.split()
+        if parts[0] == "now":
+            behind.append(rx - float(parts[1]))
+            if not started:
+                started = True
+                w.start()
+        elif parts[0] == "seen":
+            ahead.append(float(parts[2]) - float(parts[1]))
     p.wait()
-    return {"samples": len(deltas), "host_rx - guest_realtime (ms) min/median/max": [
-        round(min(deltas) * 1e3, 2), round(statistics.median(deltas) * 1e3, 2),
-        round(max(deltas) * 1e3, 2)]}
+    w.join()
+    hi, lo = min(ahead), -min(behind)
+    return {"host->guest samples": len(ahead), "guest->host samples": len(behind),
+            "guest - host (ms) is within": [round(lo * 1e3, 2), round(hi * 1e3, 2)],
+            "host->guest latency min/median (ms)": [round(min(ahead) * 1e3, 2),
+                                                    round(statistics.median(ahead) * 1e3, 2)],
+            "guest->host (stdout) latency min/median (ms)": [round(min(behind) * 1e3, 2),
+                                                             round(statistics.median(behind) * 1e3, 2)]}
 
 
 def guest_json(args, part, busy=False):
@@ -315,7 +333,7 @@ def host_main(args):
                  "kernel": os.uname().release, "syscall cost (us, getppid)": round(syscall_cost_us(), 2)},
         "vcan-run -- true": time_runs(["true"], args.runs),
         "vcan-run -- python3 -c 'import can'": time_runs([sys.executable, "-c", "import can"], 3),
-        "stdout latency": stdout_latency(),
+        "clock": clock_offset(),
         "guest": guest_json(args, "basic"),
         "timers alone": guest_json(args, "timers"),
         "timers with a busy loop on the host": guest_json(args, "timers", busy=True),
