@@ -3,12 +3,14 @@
 // references (constant speed, encoder column), table building, and every refusal.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "calib/angle_processor.hpp"
 #include "calib/calibrate.hpp"
 #include "calib/ellipse_fit.hpp"
+#include "calib/field_angle_tracker.hpp"
 #include "calib/harmonic_fit.hpp"
 #include "calib/multipoint_table.hpp"
 #include "calib/tests/support.hpp"
@@ -269,6 +271,40 @@ TEST(MultipointTable, FitFromConstantSpeedMatchesTheTruth) {
             FitError::kPointSpacing);
   EXPECT_EQ(MultipointTableBuilder().fit(r.samples, fitted(r.samples), {}, 361).error(),
             FitError::kTooManyPoints);
+}
+
+// ---- measured_angles() ---------------------------------------------------------------------
+
+TEST(MeasuredAngles, SameChainAsTheProcessor) {
+  const test::Run r = test::run("app-note-eval");
+  const ElectricalParams e = fitted(test::run("app-note").samples);
+  std::vector<double> m(r.samples.size());
+  ASSERT_TRUE(measured_angles(r.samples, e, m).has_value());
+  Calibration c;
+  c.calibrated = true;
+  c.electrical = e;
+  AngleProcessor q(c);
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    q.process(r.samples[i]);
+    ASSERT_NEAR(test::wrap180(q.measured_deg() - m[i]), 0.0, 1e-9) << i;
+  }
+  // Continuous: ±3 turns of sweeps span ≈ 6 turns.
+  const auto [lo, hi] = std::minmax_element(m.begin(), m.end());
+  EXPECT_NEAR((*hi - *lo) / 360.0, 6.0, 0.05);
+}
+
+TEST(MeasuredAngles, Refusals) {
+  const test::Run r = test::run("app-note");
+  std::vector<double> m(r.samples.size() - 1);
+  EXPECT_EQ(measured_angles(r.samples, ElectricalParams{}, m).error(),
+            FitError::kReferenceMismatch);
+  m.resize(r.samples.size());
+  ElectricalParams bad;
+  bad.beta_rad = 1.0;  // 57° > 45°
+  EXPECT_EQ(measured_angles(r.samples, bad, m).error(), FitError::kInvalidParameters);
+  std::vector<Sample> s = r.samples;
+  s[3].sin_n = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(measured_angles(s, ElectricalParams{}, m).error(), FitError::kNonFiniteInput);
 }
 
 // ---- calibrate() -------------------------------------------------------------------------
