@@ -77,10 +77,10 @@ struct HwSourceConfig {
   std::string device;
   IioChannelNames channels{};
   CaptureMode capture = CaptureMode::kBuffered;
-  double sampling_frequency_hz = 0.0;         ///< written to sampling_frequency; 0: leave as is
-  std::string trigger;                        ///< written to trigger/current_trigger; empty: leave
-  unsigned buffer_length = 0;                 ///< buffer/length in scans; 0: leave
-  unsigned watermark = 0;                     ///< buffer/watermark; 0: leave
+  double sampling_frequency_hz = 0.0;  ///< written to sampling_frequency; 0: leave as is
+  std::string trigger;                 ///< written to trigger/current_trigger; empty: leave
+  unsigned buffer_length = 0;          ///< buffer/length in scans; 0: leave
+  unsigned watermark = 0;  ///< buffer/watermark; 0: leave (kernel default 1: a wake-up per scan)
   unsigned read_block_records = 64;           ///< records read per read() at most (buffer sizing)
   bool use_timestamp = true;                  ///< enable in_timestamp when the device has it
   std::string timestamp_clock = "monotonic";  ///< current_timestamp_clock; empty: leave
