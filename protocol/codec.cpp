@@ -9,14 +9,19 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 namespace agw::protocol {
 namespace {
 
+using detail::integral_to_pattern;
+using detail::pattern_less;
+using detail::raw_to_number;
+using detail::read_bits;
+using detail::sign_extend;
 using detail::SignalPlan;
+using detail::write_bits;
 
-constexpr double kTwo63 = 9223372036854775808.0;   // 2^63
-constexpr double kTwo64 = 18446744073709551616.0;  // 2^64
 // Range limits are widened by this many raw steps, as cantools does (|scale|·1e-6 physical), so
 // that a decimal [min|max] written in the DBC is not missed by float rounding.
 constexpr double kRangeTolerance = 1e-6;
@@ -42,19 +47,19 @@ void store_be(std::uint8_t* p, std::uint64_t v) noexcept {
   std::memcpy(p, &v, 8);
 }
 
-std::uint64_t sign_extend(std::uint64_t bits, unsigned length) noexcept {
-  if (length >= 64) return bits;
-  const std::uint64_t m = std::uint64_t{1} << (length - 1);
-  return (bits ^ m) - m;
-}
-
 // Shift of the LSB inside an 8-byte window starting at byte w.
 unsigned window_shift(const SignalPlan& p, unsigned w) noexcept {
   return p.big_endian ? 63u - p.lsb_pos + 8u * w : p.lsb_pos - 8u * w;
 }
 
-// The field bits (zero-extended). Precondition: payload.size() >= p.end_byte.
-std::uint64_t read_bits(const SignalPlan& p, std::span<const std::uint8_t> payload) noexcept {
+}  // namespace
+
+namespace detail {
+
+// Any placement: a window of 8 bytes that holds the signal and lies inside the payload (or a
+// zero-padded copy of a payload shorter than 8 bytes), or the 9-byte case.
+std::uint64_t read_bits_general(const SignalPlan& p,
+                                std::span<const std::uint8_t> payload) noexcept {
   const std::uint8_t* d = payload.data();
   const std::size_t n = payload.size();
   if (p.nine_bytes) {
@@ -76,8 +81,8 @@ std::uint64_t read_bits(const SignalPlan& p, std::span<const std::uint8_t> paylo
   return (word >> window_shift(p, w)) & p.mask;
 }
 
-// Writes the field bits. Precondition: payload.size() >= p.end_byte, bits <= p.mask.
-void write_bits(const SignalPlan& p, std::uint64_t bits, std::span<std::uint8_t> payload) noexcept {
+void write_bits_general(const SignalPlan& p, std::uint64_t bits,
+                        std::span<std::uint8_t> payload) noexcept {
   std::uint8_t* d = payload.data();
   const std::size_t n = payload.size();
   if (p.nine_bytes) {
@@ -117,38 +122,13 @@ void write_bits(const SignalPlan& p, std::uint64_t bits, std::span<std::uint8_t>
   }
 }
 
-double raw_to_number(const SignalPlan& p, std::uint64_t raw) noexcept {
-  switch (p.type) {
-    case dbc::ValueType::kFloat32:
-      return static_cast<double>(std::bit_cast<float>(static_cast<std::uint32_t>(raw)));
-    case dbc::ValueType::kFloat64:
-      return std::bit_cast<double>(raw);
-    case dbc::ValueType::kInteger:
-      break;
-  }
-  return p.is_signed ? static_cast<double>(static_cast<std::int64_t>(raw))
-                     : static_cast<double>(raw);
-}
+}  // namespace detail
 
-// Saturating double → integer pattern for an integral double inside the signal's type.
-std::uint64_t integral_to_pattern(const SignalPlan& p, double v) noexcept {
-  if (p.is_signed) {
-    if (v >= kTwo63) return static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
-    if (v <= -kTwo63) return static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::min());
-    return static_cast<std::uint64_t>(static_cast<std::int64_t>(v));
-  }
-  if (v >= kTwo64) return std::numeric_limits<std::uint64_t>::max();
-  if (v <= 0.0) return 0;
-  return static_cast<std::uint64_t>(v);
-}
+namespace {
 
 // VAL_ keys are int64; an unsigned raw value above 2^63 wraps and so matches no key.
 std::int64_t pattern_value(std::uint64_t raw) noexcept {
   return static_cast<std::int64_t>(raw);
-}
-
-bool pattern_less(const SignalPlan& p, std::uint64_t a, std::uint64_t b) noexcept {
-  return p.is_signed ? static_cast<std::int64_t>(a) < static_cast<std::int64_t>(b) : a < b;
 }
 
 const dbc::AttributeValue* find_attribute(const dbc::Signal& s, std::string_view name) noexcept {
@@ -226,6 +206,10 @@ std::expected<MessageCodec, CodecError> MessageCodec::build(const dbc::Message& 
     p.first_byte = static_cast<std::uint8_t>(first_pos / 8);
     p.end_byte = static_cast<std::uint8_t>(last_pos / 8 + 1);
     p.nine_bytes = p.end_byte - p.first_byte == 9;
+    p.first_word = p.end_byte <= 8;
+    if (p.first_word)
+      p.shift0 = static_cast<std::uint8_t>(p.big_endian ? 63 - last_pos : first_pos);
+    p.identity = s.factor == 1.0 && s.offset == 0.0;
     if (p.nine_bytes)
       p.shift9 = static_cast<std::uint8_t>(p.big_endian ? 7 - last_pos % 8 : first_pos % 8);
     for (std::uint64_t pos = first_pos; pos <= last_pos; ++pos) {
@@ -446,27 +430,14 @@ std::expected<bool, CodecError> MessageCodec::is_active(
   return active_unchecked(handle.index(), payload);
 }
 
-std::expected<std::uint64_t, CodecError> MessageCodec::decode_raw(
-    SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
-  if (!valid_handle(handle)) return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
-  const SignalPlan& p = plans_[handle.index()];
-  if (payload.size() < p.end_byte)
-    return std::unexpected(CodecError{CodecErrc::kSignalOutsidePayload, handle.index()});
-  if (p.switch_index != kNoSignal) {
-    const auto active = active_unchecked(handle.index(), payload);
-    if (!active) return std::unexpected(active.error());
-    if (!*active) return std::unexpected(CodecError{CodecErrc::kInactiveSignal, handle.index()});
-  }
-  const std::uint64_t bits = read_bits(p, payload);
-  return p.is_signed ? sign_extend(bits, p.length) : bits;
-}
-
-std::expected<double, CodecError> MessageCodec::decode_physical(
-    SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
-  const auto raw = decode_raw(handle, payload);
-  if (!raw) return std::unexpected(raw.error());
-  const SignalPlan& p = plans_[handle.index()];
-  return raw_to_number(p, *raw) * p.factor + p.offset;
+std::optional<CodecError> MessageCodec::access_error(
+    std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept {
+  if (payload.size() < plans_[index].end_byte)
+    return CodecError{CodecErrc::kSignalOutsidePayload, index};
+  const auto active = active_unchecked(index, payload);
+  if (!active) return active.error();
+  if (!*active) return CodecError{CodecErrc::kInactiveSignal, index};
+  return std::nullopt;
 }
 
 double MessageCodec::to_physical(SignalHandle handle, std::uint64_t raw) const noexcept {
@@ -475,71 +446,52 @@ double MessageCodec::to_physical(SignalHandle handle, std::uint64_t raw) const n
   return raw_to_number(p, raw) * p.factor + p.offset;
 }
 
-std::expected<std::uint64_t, CodecError> MessageCodec::to_raw(SignalHandle handle, double value,
-                                                              RangePolicy policy,
-                                                              EncodeStatus* status) const noexcept {
-  if (!valid_handle(handle)) return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
-  const std::uint16_t index = handle.index();
+std::expected<std::uint64_t, CodecError> MessageCodec::integer_out_of_range(
+    std::uint16_t index, double rounded, RangePolicy policy, EncodeStatus& status) const noexcept {
   const SignalPlan& p = plans_[index];
-  EncodeStatus result = EncodeStatus::kExact;
-  const auto out_of_range = [&](std::uint64_t limit) -> std::expected<std::uint64_t, CodecError> {
-    if (policy == RangePolicy::kStrict)
-      return std::unexpected(CodecError{CodecErrc::kOutOfRange, index});
-    if (status) *status = EncodeStatus::kClamped;
-    return limit;
-  };
+  if (p.factor == 0.0 || !std::isfinite(p.factor))
+    return std::unexpected(CodecError{CodecErrc::kZeroFactor, index});
+  // A raw value named by VAL_ (e.g. an SNA code) is accepted outside [min, max].
+  const double bit_lo = p.is_signed ? -std::ldexp(1.0, p.length - 1) : 0.0;
+  const double bit_hi = p.is_signed ? std::ldexp(1.0, p.length - 1) : std::ldexp(1.0, p.length);
+  if (p.choices_count != 0 && rounded >= bit_lo && rounded < bit_hi) {
+    const std::uint64_t pattern = integral_to_pattern(p, rounded);
+    if (is_choice(p, pattern_value(pattern))) {
+      status = EncodeStatus::kExact;
+      return pattern;
+    }
+  }
+  if (policy == RangePolicy::kStrict)
+    return std::unexpected(CodecError{CodecErrc::kOutOfRange, index});
+  status = EncodeStatus::kClamped;
+  return rounded < p.lo ? p.raw_lo : p.raw_hi;
+}
 
-  if (p.type != dbc::ValueType::kInteger) {
-    if (std::isnan(value)) {
-      if (p.has_range) return std::unexpected(CodecError{CodecErrc::kNotANumber, index});
-    } else if (p.has_range) {
-      const double tol = std::abs(p.factor) * kRangeTolerance;
-      if (value < p.lo - tol || value > p.hi + tol) {
-        if (policy == RangePolicy::kStrict)
-          return std::unexpected(CodecError{CodecErrc::kOutOfRange, index});
-        value = value < p.lo ? p.lo : p.hi;
-        result = EncodeStatus::kClamped;
-      }
-    }
-    if (p.factor == 0.0) return std::unexpected(CodecError{CodecErrc::kZeroFactor, index});
-    double r = (p.factor == 1.0 && p.offset == 0.0) ? value : (value - p.offset) / p.factor;
-    if (p.type == dbc::ValueType::kFloat64) {
-      if (status) *status = result;
-      return std::bit_cast<std::uint64_t>(r);
-    }
-    if (std::isfinite(r) && std::abs(r) > static_cast<double>(FLT_MAX)) {
+std::expected<std::uint64_t, CodecError> MessageCodec::float_to_raw(
+    std::uint16_t index, double value, RangePolicy policy, EncodeStatus& status) const noexcept {
+  const SignalPlan& p = plans_[index];
+  status = EncodeStatus::kExact;
+  if (std::isnan(value)) {
+    if (p.has_range) return std::unexpected(CodecError{CodecErrc::kNotANumber, index});
+  } else if (p.has_range) {
+    const double tol = std::abs(p.factor) * kRangeTolerance;
+    if (value < p.lo - tol || value > p.hi + tol) {
       if (policy == RangePolicy::kStrict)
         return std::unexpected(CodecError{CodecErrc::kOutOfRange, index});
-      r = r < 0 ? -static_cast<double>(FLT_MAX) : static_cast<double>(FLT_MAX);
-      result = EncodeStatus::kClamped;
+      value = value < p.lo ? p.lo : p.hi;
+      status = EncodeStatus::kClamped;
     }
-    if (status) *status = result;
-    return std::uint64_t{std::bit_cast<std::uint32_t>(static_cast<float>(r))};
   }
-
-  if (std::isnan(value)) return std::unexpected(CodecError{CodecErrc::kNotANumber, index});
   if (p.factor == 0.0) return std::unexpected(CodecError{CodecErrc::kZeroFactor, index});
-  const double r = (p.factor == 1.0 && p.offset == 0.0) ? value : (value - p.offset) / p.factor;
-  const double rounded = std::round(r);  // NaN impossible here; ±inf stays ±inf
-  if (rounded < p.lo || rounded > p.hi) {
-    // A raw value named by VAL_ (e.g. an SNA code) is accepted outside [min, max].
-    const double bit_lo = p.is_signed ? -std::ldexp(1.0, p.length - 1) : 0.0;
-    const double bit_hi = p.is_signed ? std::ldexp(1.0, p.length - 1) : std::ldexp(1.0, p.length);
-    if (p.choices_count != 0 && rounded >= bit_lo && rounded < bit_hi) {
-      const std::uint64_t pattern = integral_to_pattern(p, rounded);
-      if (is_choice(p, pattern_value(pattern))) {
-        if (status) *status = EncodeStatus::kExact;
-        return pattern;
-      }
-    }
-    return out_of_range(rounded < p.lo ? p.raw_lo : p.raw_hi);
+  double r = p.identity ? value : (value - p.offset) / p.factor;
+  if (p.type == dbc::ValueType::kFloat64) return std::bit_cast<std::uint64_t>(r);
+  if (std::isfinite(r) && std::abs(r) > static_cast<double>(FLT_MAX)) {
+    if (policy == RangePolicy::kStrict)
+      return std::unexpected(CodecError{CodecErrc::kOutOfRange, index});
+    r = r < 0 ? -static_cast<double>(FLT_MAX) : static_cast<double>(FLT_MAX);
+    status = EncodeStatus::kClamped;
   }
-  std::uint64_t pattern = integral_to_pattern(p, rounded);
-  // Near 2^63 / 2^64 doubles are coarser than the limits: keep the pattern inside them.
-  if (pattern_less(p, pattern, p.raw_lo)) pattern = p.raw_lo;
-  if (pattern_less(p, p.raw_hi, pattern)) pattern = p.raw_hi;
-  if (status) *status = EncodeStatus::kExact;
-  return pattern;
+  return std::uint64_t{std::bit_cast<std::uint32_t>(static_cast<float>(r))};
 }
 
 std::expected<EncodeStatus, CodecError> MessageCodec::encode_raw(
@@ -548,13 +500,8 @@ std::expected<EncodeStatus, CodecError> MessageCodec::encode_raw(
   if (!valid_handle(handle)) return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
   const std::uint16_t index = handle.index();
   const SignalPlan& p = plans_[index];
-  if (payload.size() < p.end_byte)
-    return std::unexpected(CodecError{CodecErrc::kSignalOutsidePayload, index});
-  if (p.switch_index != kNoSignal) {
-    const auto active = active_unchecked(index, payload);
-    if (!active) return std::unexpected(active.error());
-    if (!*active) return std::unexpected(CodecError{CodecErrc::kInactiveSignal, index});
-  }
+  if (payload.size() < p.end_byte || p.switch_index != kNoSignal)
+    if (const auto e = access_error(index, payload)) return std::unexpected(*e);
   EncodeStatus status = EncodeStatus::kExact;
   if (p.type == dbc::ValueType::kInteger) {
     // The raw value must fit the bits (the DBC's [min, max] is about physical values).
@@ -574,26 +521,6 @@ std::expected<EncodeStatus, CodecError> MessageCodec::encode_raw(
     return std::unexpected(CodecError{CodecErrc::kOutOfRange, index});  // not a float32 pattern
   }
   write_bits(p, raw & p.mask, payload);
-  return status;
-}
-
-std::expected<EncodeStatus, CodecError> MessageCodec::encode_physical(
-    SignalHandle handle, double value, std::span<std::uint8_t> payload,
-    RangePolicy policy) const noexcept {
-  if (!valid_handle(handle)) return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
-  const std::uint16_t index = handle.index();
-  const SignalPlan& p = plans_[index];
-  if (payload.size() < p.end_byte)
-    return std::unexpected(CodecError{CodecErrc::kSignalOutsidePayload, index});
-  if (p.switch_index != kNoSignal) {
-    const auto active = active_unchecked(index, payload);
-    if (!active) return std::unexpected(active.error());
-    if (!*active) return std::unexpected(CodecError{CodecErrc::kInactiveSignal, index});
-  }
-  EncodeStatus status = EncodeStatus::kExact;
-  const auto raw = to_raw(handle, value, policy, &status);
-  if (!raw) return std::unexpected(raw.error());
-  write_bits(p, *raw & p.mask, payload);
   return status;
 }
 

@@ -28,18 +28,18 @@
 #include <array>
 #include <cstdint>
 #include <expected>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "protocol/can_frame.hpp"
+#include "protocol/codec_plan.hpp"
 #include "protocol/dbc/model.hpp"
 #include "protocol/errors.hpp"
 
 namespace agw::protocol {
-
-inline constexpr std::uint16_t kNoSignal = 0xFFFF;
 
 struct CodecError {
   CodecErrc code{};
@@ -117,38 +117,6 @@ struct EncodeReport {
 [[nodiscard]] std::string_view display_name(const dbc::Signal& signal) noexcept;
 [[nodiscard]] std::string_view display_name(const dbc::Message& message) noexcept;
 
-namespace detail {
-/// Precomputed placement and scaling of one signal (internal; public only for inlining).
-struct SignalPlan {
-  std::uint64_t mask = 0;  ///< `length` low bits set
-  double factor = 1.0;
-  double offset = 0.0;
-  double lo = 0.0;  ///< encode range: raw limits (integer) or physical (float)
-  double hi = 0.0;
-  std::uint64_t raw_lo = 0;  ///< integer raw limits as patterns (signed: sign-extended)
-  std::uint64_t raw_hi = 0;
-  std::uint32_t lsb_pos = 0;  ///< Intel: start bit; Motorola: network bit number of the LSB
-  std::uint8_t length = 0;
-  std::uint8_t first_byte = 0;  ///< lowest byte the signal touches
-  std::uint8_t end_byte = 0;    ///< one past the highest byte: needs a payload of ≥ end_byte
-  std::uint8_t shift9 = 0;      ///< nine-byte signals: bit offset of the LSB inside its byte
-  bool big_endian = false;
-  bool is_signed = false;
-  bool nine_bytes = false;  ///< spans 9 bytes (long unaligned signals)
-  bool has_range = false;   ///< float: [min, max] given
-  dbc::ValueType type = dbc::ValueType::kInteger;
-  std::uint16_t switch_index = kNoSignal;  ///< multiplexor switch, kNoSignal if always present
-  std::uint32_t ranges_begin = 0;          ///< into MessageCodec::mux_ranges_
-  std::uint32_t ranges_count = 0;
-  std::uint32_t choices_begin = 0;  ///< into MessageCodec::choices_ (sorted by raw value)
-  std::uint32_t choices_count = 0;
-};
-struct ChoiceEntry {
-  std::int64_t value = 0;
-  std::uint32_t index = 0;  ///< into dbc::Signal::choices
-};
-}  // namespace detail
-
 class MessageCodec {
  public:
   [[nodiscard]] static std::expected<MessageCodec, CodecError> build(const dbc::Message& message);
@@ -209,6 +177,13 @@ class MessageCodec {
   }
   [[nodiscard]] std::expected<bool, CodecError> active_unchecked(
       std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept;
+  /// nullopt when the signal may be read/written in this payload (bounds, multiplexing).
+  [[nodiscard]] std::optional<CodecError> access_error(
+      std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept;
+  [[nodiscard]] std::expected<std::uint64_t, CodecError> integer_out_of_range(
+      std::uint16_t index, double rounded, RangePolicy policy, EncodeStatus& status) const noexcept;
+  [[nodiscard]] std::expected<std::uint64_t, CodecError> float_to_raw(
+      std::uint16_t index, double value, RangePolicy policy, EncodeStatus& status) const noexcept;
   [[nodiscard]] bool in_mux_ranges(const detail::SignalPlan& plan,
                                    std::int64_t value) const noexcept;
   [[nodiscard]] bool is_choice(const detail::SignalPlan& plan, std::int64_t raw) const noexcept;
@@ -247,5 +222,78 @@ class DatabaseCodec {
   std::vector<BrokenMessage> broken_;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> by_id_;  ///< sorted (key, codec index)
 };
+
+// ---- hot path, inline ---------------------------------------------------------------------
+// Forced inline: through a call, std::expected results travel via the stack (byte stores, word
+// loads: store-forwarding stalls) and cost more than the bit access itself.
+#define AGW_CODEC_INLINE [[gnu::always_inline]] inline
+
+AGW_CODEC_INLINE std::expected<std::uint64_t, CodecError> MessageCodec::decode_raw(
+    SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
+  if (!valid_handle(handle)) [[unlikely]]
+    return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
+  const detail::SignalPlan& p = plans_[handle.index()];
+  if (payload.size() < p.end_byte || p.switch_index != kNoSignal) [[unlikely]]
+    if (const auto e = access_error(handle.index(), payload)) return std::unexpected(*e);
+  const std::uint64_t bits = detail::read_bits(p, payload);
+  return p.is_signed ? detail::sign_extend(bits, p.length) : bits;
+}
+
+AGW_CODEC_INLINE std::expected<double, CodecError> MessageCodec::decode_physical(
+    SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
+  const auto raw = decode_raw(handle, payload);
+  if (!raw) [[unlikely]]
+    return std::unexpected(raw.error());
+  const detail::SignalPlan& p = plans_[handle.index()];
+  return detail::raw_to_number(p, *raw) * p.factor + p.offset;
+}
+
+AGW_CODEC_INLINE std::expected<std::uint64_t, CodecError> MessageCodec::to_raw(
+    SignalHandle handle, double value, RangePolicy policy, EncodeStatus* status) const noexcept {
+  if (!valid_handle(handle)) [[unlikely]]
+    return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
+  const std::uint16_t index = handle.index();
+  const detail::SignalPlan& p = plans_[index];
+  EncodeStatus st = EncodeStatus::kExact;
+  std::expected<std::uint64_t, CodecError> raw;
+  if (p.type != dbc::ValueType::kInteger) [[unlikely]] {
+    raw = float_to_raw(index, value, policy, st);
+  } else if (value != value) [[unlikely]] {
+    return std::unexpected(CodecError{CodecErrc::kNotANumber, index});
+  } else {
+    const double r = p.identity ? value : (value - p.offset) / p.factor;  // factor 0: ±inf/NaN
+    const double rounded = detail::round_half_away(r);
+    if (rounded >= p.lo && rounded <= p.hi) [[likely]] {
+      raw = detail::integral_to_pattern(p, rounded);
+      // Above 2^53 the limits are not exact doubles: keep the pattern inside them.
+      if (p.length > 53) [[unlikely]] {
+        if (detail::pattern_less(p, *raw, p.raw_lo)) raw = p.raw_lo;
+        if (detail::pattern_less(p, p.raw_hi, *raw)) raw = p.raw_hi;
+      }
+    } else {
+      raw = integer_out_of_range(index, rounded, policy, st);
+    }
+  }
+  if (raw && status) *status = st;
+  return raw;
+}
+
+AGW_CODEC_INLINE std::expected<EncodeStatus, CodecError> MessageCodec::encode_physical(
+    SignalHandle handle, double value, std::span<std::uint8_t> payload,
+    RangePolicy policy) const noexcept {
+  if (!valid_handle(handle)) [[unlikely]]
+    return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
+  const detail::SignalPlan& p = plans_[handle.index()];
+  if (payload.size() < p.end_byte || p.switch_index != kNoSignal) [[unlikely]]
+    if (const auto e = access_error(handle.index(), payload)) return std::unexpected(*e);
+  EncodeStatus status = EncodeStatus::kExact;
+  const auto raw = to_raw(handle, value, policy, &status);
+  if (!raw) [[unlikely]]
+    return std::unexpected(raw.error());
+  detail::write_bits(p, *raw & p.mask, payload);
+  return status;
+}
+
+#undef AGW_CODEC_INLINE
 
 }  // namespace agw::protocol

@@ -1,1 +1,2 @@
-# protocol/bench — codec benchmarks (filled in next).
+# protocol/bench — codec, E2E and candump benchmarks, each next to a naive baseline.
+agw_add_benchmark(agw_protocol_codec_bench SOURCES codec_bench.cpp LIBS agw_protocol)
