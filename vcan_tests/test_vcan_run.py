@@ -129,6 +129,7 @@ def test_forced_host_mode_matches_the_host_kernel(workdir):
     (["--mode", "qemu", "true"], b"bad mode 'qemu'"),
     (["--timeout", "soon", "true"], b"bad --timeout 'soon'"),
     (["--mem", "lots", "true"], b"bad --mem 'lots'"),
+    (["--nice", "high", "true"], b"bad --nice 'high'"),
     (["--rw", "/no/such/dir", "--mode", "uml", "true"], b"--rw /no/such/dir: no such directory"),
 ])
 def test_usage_errors_exit_125(args, message):
