@@ -28,3 +28,7 @@ agw_add_gtest(agw_gateway_calib_engine_tests
 agw_add_gtest(agw_gateway_sampling_alloc_tests
   SOURCES tests/sampling_path_alloc_test.cpp
   LIBS agw_gateway_calib_engine OpenSSL::Crypto)
+
+agw_add_benchmark(agw_gateway_handover_bench
+  SOURCES bench/handover_bench.cpp
+  LIBS agw_gateway_commands)
