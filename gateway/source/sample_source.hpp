@@ -7,8 +7,10 @@
 //    (CLOCK_MONOTONIC) into `out` and returns how many it wrote (0: nothing due yet).
 //  - An error from read() is transient by default (device lost, short read): the pipeline
 //    flags SensorStale, keeps sending frames, and calls read() again on its next tick; the
-//    source reconnects by itself. end_of_stream is final (replay with on_end = stop).
-//  - Sample::t_s is on the source's own time base and strictly increasing.
+//    source reconnects by itself. SourceErrc::kEndOfStream is final (replay with on_end =
+//    stop): the daemon stops cleanly.
+//  - Sample::t_s is on the source's own time base and strictly increasing; sample_time_ns()
+//    maps it onto CLOCK_MONOTONIC (when the sample was taken), for latency records.
 #pragma once
 
 #include <cstddef>
@@ -17,10 +19,23 @@
 #include <span>
 #include <string_view>
 #include <system_error>
+#include <type_traits>
 
 #include "calib/types.hpp"
 
 namespace agw::gateway {
+
+/// Errors every source may return from read() (category "agw.source"). Device-specific codes
+/// (e.g. hw::HwErrc) have their own categories.
+enum class SourceErrc : int {
+  kEndOfStream = 1,  ///< no more samples, ever (replay, on_end = stop)
+  kNotStarted,       ///< read() before a successful start()
+};
+
+[[nodiscard]] const std::error_category& source_category() noexcept;
+[[nodiscard]] inline std::error_code make_error_code(SourceErrc e) noexcept {
+  return {static_cast<int>(e), source_category()};
+}
 
 /// Monotonic counters every source keeps (never reset while running).
 struct SourceCounters {
@@ -56,6 +71,16 @@ class SampleSource {
                                                            std::int64_t now_ns) noexcept = 0;
 
   [[nodiscard]] virtual SourceCounters counters() const noexcept = 0;
+
+  /// CLOCK_MONOTONIC time (ns) at which sample `s` was taken. Default: t_s is already on
+  /// CLOCK_MONOTONIC (hw: IIO timestamps). Sources with their own time base (sim, replay)
+  /// override it. No allocation, no I/O.
+  [[nodiscard]] virtual std::int64_t sample_time_ns(const calib::Sample& s) const noexcept {
+    return static_cast<std::int64_t>(s.t_s * 1e9);
+  }
 };
 
 }  // namespace agw::gateway
+
+template <>
+struct std::is_error_code_enum<agw::gateway::SourceErrc> : std::true_type {};
