@@ -11,3 +11,4 @@ target_link_libraries(agw_calib_io
   PRIVATE fmt::fmt tomlplusplus::tomlplusplus)
 
 add_subdirectory(tests)
+add_subdirectory(bench)

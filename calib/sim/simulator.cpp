@@ -198,19 +198,19 @@ void Simulator::faults_at(double t) noexcept {
       active_.offset_sin_v += o->sin_v + o->sin_v_per_s * (t - f.start_s);
       active_.offset_cos_v += o->cos_v + o->cos_v_per_s * (t - f.start_s);
     } else if (const auto* h = std::get_if<HallFault>(&f.action)) {
-      active_.hall = h;
+      active_.hall = *h;
     } else if (const auto* s = std::get_if<StuckSignal>(&f.action)) {
-      active_.stuck = s;
+      active_.stuck = *s;
     } else if (const auto* d = std::get_if<DiagnosticBandFault>(&f.action)) {
-      active_.band = d;
+      active_.band = *d;
     } else if (const auto* x = std::get_if<Saturation>(&f.action)) {
-      active_.saturation = x;
+      active_.saturation = *x;
     }
   }
 }
 
 void Simulator::hall_step(double field_deg, double t_s) noexcept {
-  const HallFault* fault = active_.hall;
+  const HallFault* fault = active_.hall ? &*active_.hall : nullptr;
   const double mis = scenario_.sensor.hall.misalignment_deg;
   double shift0 = 0.0, shift1 = 0.0;
   if (fault != nullptr && fault->mode == HallFaultMode::kShifted) {
@@ -319,7 +319,7 @@ void Simulator::next(calib::Sample& out, Truth& truth) noexcept {
   const double mid = 0.5 * b.vcc_v;
   double v[4] = {mid + 0.5 * sin_diff, mid - 0.5 * sin_diff, mid + 0.5 * cos_diff,
                  mid - 0.5 * cos_diff};
-  if (active_.band != nullptr) {
+  if (active_.band) {
     const double level =
         (active_.band->band == Band::kLow ? kDiagnosticLevelLow : kDiagnosticLevelHigh) * b.vcc_v;
     for (double& x : v)
@@ -327,7 +327,7 @@ void Simulator::next(calib::Sample& out, Truth& truth) noexcept {
   }
   for (double& x : v)
     x += b.noise_rms_v * noise_.normal();  // always 4 draws: same noise stream
-  if (active_.saturation != nullptr)
+  if (active_.saturation)
     v[static_cast<int>(active_.saturation->output)] =
         active_.saturation->rail == Rail::kHigh ? b.vcc_v : 0.0;
   for (double& x : v)
@@ -349,7 +349,7 @@ void Simulator::next(calib::Sample& out, Truth& truth) noexcept {
   out.has_quadrant_count = scenario_.sensor.counter.enabled;
   out.quadrant_count = scenario_.sensor.counter.enabled ? counter_ : 0;
 
-  if (active_.stuck != nullptr && have_last_) {
+  if (active_.stuck && have_last_) {
     out.sin_p = last_.sin_p;
     out.sin_n = last_.sin_n;
     out.cos_p = last_.cos_p;

@@ -16,6 +16,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <expected>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -110,15 +111,16 @@ class Simulator {
   std::uint32_t ambiguous_ = 0;
   calib::Sample last_{};  ///< previous sample (stuck-signal fault)
 
-  // Fault effects at the current time (faults_at()).
+  // Fault effects at the current time (faults_at()). Copies of the actions, so that a copied
+  // Simulator never refers into another one's scenario.
   struct ActiveFaults {
     std::uint32_t mask = 0;
     double amplitude_scale = 1.0;
     double offset_sin_v = 0.0, offset_cos_v = 0.0;
-    const HallFault* hall = nullptr;
-    const StuckSignal* stuck = nullptr;
-    const DiagnosticBandFault* band = nullptr;
-    const Saturation* saturation = nullptr;
+    std::optional<HallFault> hall;
+    std::optional<StuckSignal> stuck;
+    std::optional<DiagnosticBandFault> band;
+    std::optional<Saturation> saturation;
   } active_{};
 };
 

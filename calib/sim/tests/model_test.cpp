@@ -190,6 +190,20 @@ TEST(Determinism, SameSeedSameSamplesDifferentSeedDifferentNoise) {
   EXPECT_EQ(first[0], a.samples[0].sin_p);
 }
 
+TEST(Simulator, ACopyContinuesExactlyLikeTheOriginal) {
+  auto a = Simulator::create(named("fault-hall-stuck"));
+  ASSERT_TRUE(a);
+  for (int i = 0; i < 25000; ++i)
+    (void)a->next();  // inside the fault window
+  Simulator b = *a;
+  for (int i = 0; i < 10000; ++i) {
+    const auto x = a->next(), y = b.next();
+    ASSERT_EQ(x.sin_p, y.sin_p);
+    ASSERT_EQ(x.q0, y.q0);
+    ASSERT_EQ(x.q1, y.q1);
+  }
+}
+
 TEST(Simulator, ProducesSampleCountThenFinishedButKeepsGoing) {
   auto sim = Simulator::create(named("ideal"));
   ASSERT_TRUE(sim);

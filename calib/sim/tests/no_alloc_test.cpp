@@ -9,6 +9,10 @@
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
 
+// The replacement pair below is malloc/free based; GCC's -Wmismatched-new-delete cannot see
+// that they belong together once inlined (seen under the sanitizer build).
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace {
 std::atomic<std::size_t> g_allocations{0};
 }

@@ -1,0 +1,1 @@
+agw_add_benchmark(agw_calib_io_bench SOURCES samples_csv_bench.cpp LIBS agw_calib_io agw_calib_sim)
