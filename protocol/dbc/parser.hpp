@@ -10,6 +10,8 @@
 //    signals outside the frame, duplicate message ids/names and signal names, ids out of range,
 //    references to unknown messages/signals). Tolerant mode accepts the real-world quirks listed
 //    in protocol/dbc/DESIGN.md, each as a warning.
+//  * Every signal in a returned Database has 1..64 bits and lies within 64 bytes (both modes), and
+//    a float32/float64 signal has 32/64 bits, so a codec may index a 64-byte buffer unchecked.
 //  * Input: UTF-8 (BOM accepted with a warning), LF or CRLF. A file that is not valid UTF-8 has its
 //    strings (comments, units, value texts) read as Windows-1252 and converted to UTF-8, with a
 //    note. The model always holds UTF-8 and LF line breaks.
