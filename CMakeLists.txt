@@ -62,7 +62,17 @@ function(agw_add_gtest name)
     AGW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     AGW_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "unit;${T_LABELS}" ENVIRONMENT "AGW_BINARY_DIR=${PROJECT_BINARY_DIR}")
+    PROPERTIES LABELS unit ENVIRONMENT "AGW_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  # CMake 3.25's gtest_discover_tests splits list-valued PROPERTIES, so extra labels are set by
+  # a script CTest includes after the discovered tests (it defines ${name}_TESTS).
+  if(T_LABELS)
+    string(JOIN ";" label_list unit ${T_LABELS})
+    set(label_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")
+    file(WRITE "${label_file}" "foreach(test_name IN LISTS ${name}_TESTS)\n"
+      "  set_tests_properties(\"\${test_name}\" PROPERTIES LABELS \"${label_list}\")\n"
+      "endforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${label_file}")
+  endif()
 endfunction()
 
 # agw_add_benchmark(NAME SOURCES... LIBS ...) — a Google Benchmark executable (not a test).
