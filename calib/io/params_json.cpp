@@ -292,7 +292,7 @@ class ParamsReader {
       return fail(IoErrc::kInvalidValue, p + "/table",
                   "mechanical is \"table\" but the table is empty");
 
-    if (!number(j["zero_offset_deg"], p + "/zero_offset_deg", -360.0, 360.0, false,
+    if (!number(j["zero_offset_deg"], p + "/zero_offset_deg", -720.0, 720.0, false,
                 c.zero_offset_deg))
       return false;
     std::int64_t dir = 0;
