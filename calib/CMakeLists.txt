@@ -16,6 +16,8 @@ add_library(agw_calib STATIC
   minmax_estimator.cpp
   multipoint_table.cpp)
 target_link_libraries(agw_calib PUBLIC agw_warnings PRIVATE Eigen3::Eigen)
+# -O3: the per-sample path has a 50 ns budget (calib_bench); -O2 leaves ~20 % on the table.
+target_compile_options(agw_calib PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O3>)
 set_target_properties(agw_calib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- file formats and the angle-calib tool ---------------------------------

@@ -141,6 +141,8 @@ void AngleProcessor::set_calibration(const Calibration& calibration) noexcept {
   m_w_ = m_x_ = m_y_ = m_xx_ = m_xy_ = m_yy_ = m_xz_ = m_yz_ = m_z_ = 0.0;
   drift_sin_v_ = drift_cos_v_ = 0.0;
   offset_solve_countdown_ = 0;
+  offset_decimation_ = 0;
+  offset_dt_acc_ = 0.0;
   ++counters_.calibration_swaps;
 }
 
@@ -320,8 +322,14 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   out.velocity_dps = direction_ * pll_vel_;
 
   // --- online offset estimate: exponentially weighted circle fit (Kåsa) --------------------
-  {
-    double a = (offset_inv_tau_ > 0.0 && dt > 0.0) ? dt * offset_inv_tau_ : 1.0;
+  // Every 4th sample feeds the moments (the window holds thousands of samples; decimation
+  // loses nothing but costs a quarter), the circle is solved every 8th update.
+  offset_dt_acc_ += dt;
+  if (++offset_decimation_ >= 4) {
+    offset_decimation_ = 0;
+    double a =
+        (offset_inv_tau_ > 0.0 && offset_dt_acc_ > 0.0) ? offset_dt_acc_ * offset_inv_tau_ : 1.0;
+    offset_dt_acc_ = 0.0;
     a = std::min(a, 1.0);
     const double b = 1.0 - a;
     const double x = p.c, y = p.s, z = x * x + y * y;
@@ -339,6 +347,8 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
       solve_offset();
     }
     --offset_solve_countdown_;
+  }
+  {
     out.offset_drift_cos_v = drift_cos_v_;
     out.offset_drift_sin_v = drift_sin_v_;
     if (std::fabs(drift_sin_v_) > config_.offset_drift_limit_v ||

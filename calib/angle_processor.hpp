@@ -142,6 +142,8 @@ class AngleProcessor {
   double pll_wn_ = 0.0, offset_inv_tau_ = 0.0;
   std::uint32_t hall_mismatch_samples_ = 1;
   std::uint32_t offset_solve_countdown_ = 0;
+  std::uint32_t offset_decimation_ = 0;
+  double offset_dt_acc_ = 0.0;
 
   // stuck detection
   std::array<double, 4> last_raw_{};
