@@ -106,10 +106,39 @@ std::vector<AccuracyRow> accuracy_table() {
   req.mechanical = MechanicalCorrection::kTable;
   req.table_points = 36;
   add("ellipse + 36-point table, constant speed", req);
+  req.table_points = 72;
+  add("ellipse + 72-point table, constant speed", req);
   req.mechanical = MechanicalCorrection::kHarmonic;
   req.reference = AngleReference::column(shaft);
   add("ellipse + harmonics 1-8, encoder column", req);
 
+  {
+    // The electrical estimators alone, without the magnet's error hiding the difference: the
+    // same bridges behind a centred round magnet (50/50 mT, no eccentricity).
+    auto round_magnet = [](const std::string& name) {
+      auto sc = sim::named_scenario(name);
+      sc->sensor.magnet = sim::MagnetParams{};
+      Record r;
+      r.samples = *sim::simulate(*sc, &r.truth);
+      return r;
+    };
+    const Record rcal = round_magnet("app-note");
+    const Record reval = round_magnet("app-note-eval");
+    for (const auto method : {ElectricalMethod::kMinMax, ElectricalMethod::kEllipse}) {
+      CalibrationRequest e;
+      e.electrical = method;
+      AccuracyRow row;
+      row.method = method == ElectricalMethod::kMinMax ? "min/max only, round magnet"
+                                                       : "ellipse only, round magnet";
+      auto r = calibrate(rcal.samples, e);
+      if (!r) {
+        row.error = std::string(to_string(r.error()));
+      } else {
+        row.figures = evaluate(r->calibration, reval.samples, reval.truth);
+      }
+      rows.push_back(std::move(row));
+    }
+  }
   {
     // The floor: a perfect sensor with the same noise, calibrated with its true parameters.
     const Record noise = simulate_named("noise-only");

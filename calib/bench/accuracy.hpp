@@ -47,7 +47,9 @@ struct AccuracyRow {
 };
 
 /// The README table: calibrate on "app-note" (3 turns at constant speed), evaluate on
-/// "app-note-eval" (reversing sweeps ±3 turns), per method; plus the noise-only floor.
+/// "app-note-eval" (reversing sweeps ±3 turns), per method; the electrical estimators also
+/// behind a round, centred magnet (so the magnet's error does not hide their difference); and
+/// the noise-only floor.
 [[nodiscard]] std::vector<AccuracyRow> accuracy_table();
 
 }  // namespace agw::calib::bench

@@ -33,11 +33,20 @@ TEST(Accuracy, AppNoteScenario) {
   // Electrical calibration alone leaves the magnet's ≈ 3° 2nd harmonic: the harmonics matter.
   EXPECT_GT(row(rows, "ellipse only").figures.peak_systematic_deg, 2.5);
   EXPECT_GT(row(rows, "min/max only").figures.peak_systematic_deg, 2.5);
+  // Behind a round magnet the electrical estimators alone can be compared: the ellipse fit
+  // reaches the noise floor (≤ 0.005°); min/max, reading β at a noisy peak, is clearly worse
+  // (0.18° in this run) but still sane (< 0.5°).
+  const double ellipse_round = row(rows, "ellipse only, round magnet").figures.peak_systematic_deg;
+  const double minmax_round = row(rows, "min/max only, round magnet").figures.peak_systematic_deg;
+  EXPECT_LE(ellipse_round, 0.005);
+  EXPECT_GT(minmax_round, 5.0 * ellipse_round);
+  EXPECT_LT(minmax_round, 0.5);
   // Encoder reference: as good as constant speed on this bench.
   EXPECT_LE(row(rows, "ellipse + harmonics 1-8, encoder column").figures.peak_systematic_deg, 0.01);
-  // 36-point table: linear interpolation of the 3° 2nd harmonic at 10° spacing (≤ 0.046°,
-  // halved by the least-squares nodes).
+  // Tables: linear interpolation of the 3° 2nd harmonic, ≤ A·(2w)²/8 at spacing w (0.046° at
+  // 10°, 0.011° at 5°), roughly halved by the least-squares nodes.
   EXPECT_LT(row(rows, "ellipse + 36-point table").figures.peak_systematic_deg, 0.04);
+  EXPECT_LT(row(rows, "ellipse + 72-point table").figures.peak_systematic_deg, 0.011);
 }
 
 }  // namespace
