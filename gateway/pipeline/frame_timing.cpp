@@ -1,0 +1,51 @@
+// FrameTimingRecorder: see frame_timing.hpp.
+#include "gateway/pipeline/frame_timing.hpp"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+namespace agw::gateway {
+
+FrameTimingRecorder::FrameTimingRecorder(std::size_t capacity) : ring_(capacity) {}
+
+const FrameTiming& FrameTimingRecorder::at(std::size_t i) const noexcept {
+  const std::size_t first =
+      total_ <= ring_.size() ? 0 : static_cast<std::size_t>(total_ % ring_.size());
+  return ring_[(first + i) % ring_.size()];
+}
+
+std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::string& what) const {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (f == nullptr) {
+    const std::error_code ec(errno, std::system_category());
+    what = fmt::format("{}: {}", tmp, ec.message());
+    return ec;
+  }
+  fmt::print(f, "sequence,alive,result,sample_mono_ns,send_mono_ns,send_real_ns\n");
+  for (std::size_t i = 0; i < size(); ++i) {
+    const FrameTiming& t = at(i);
+    fmt::print(f, "{},{},{},{},{},{}\n", t.sequence, t.alive, t.result, t.sample_mono_ns,
+               t.send_mono_ns, t.send_real_ns);
+  }
+  const bool write_failed = std::ferror(f) != 0;
+  const int saved = errno;
+  if (std::fclose(f) != 0 || write_failed) {
+    const std::error_code ec(write_failed ? saved : errno, std::system_category());
+    what = fmt::format("{}: write failed: {}", tmp, ec.message());
+    std::remove(tmp.c_str());
+    return ec;
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::error_code ec(errno, std::system_category());
+    what = fmt::format("{}: rename failed: {}", path, ec.message());
+    std::remove(tmp.c_str());
+    return ec;
+  }
+  return {};
+}
+
+}  // namespace agw::gateway

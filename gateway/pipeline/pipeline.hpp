@@ -1,0 +1,123 @@
+// gateway/pipeline/pipeline.hpp — the per-sample path of the daemon: source → calib run-time
+// path (AngleProcessor with the calibration in effect) → command machine hand-over → latched
+// health → AngleData / Diagnostics frames at their cycle times, sent on the sample ticks.
+//
+// Contract:
+//  - tick(now_ns) (CLOCK_MONOTONIC; the daemon calls it on the sample timer and when the
+//    source's poll_fd is readable): reads every sample due (at most max_samples_per_tick),
+//    processes each one (a new calibration from the machine is installed between two
+//    samples), retries pending responses, then sends each cyclic frame whose deadline falls
+//    within half a tick of now. Deadlines lie on a fixed grid (first tick + k·period); a frame
+//    more than one period late is sent once and the grid restarts (late_frames counted).
+//  - No heap allocation, no I/O, no lock (a test counts operator new over ≥ 10 000 samples).
+//  - SensorStale: no sample delivered for stale_timeout (also before the first one) → Status
+//    FAULT, Angle SNA, SensorStale in the next Diagnostics. Source read errors are counted and
+//    the source is read again on the next tick (SampleSource contract).
+//  - Diagnostics flags are latched: a flag raised at any sample (or tick, for SensorStale)
+//    since the previous Diagnostics frame is reported in the next one, then cleared. Radius and
+//    offset drifts are those of the last sample. TxOverflow and CanErrorState come from the
+//    transmitter (take_*), CalibrationInvalid from the machine.
+//  - Status: angle_status.hpp; DEGRADED uses the health bits latched since the previous
+//    AngleData frame, FAULT the current state.
+//  - tick() returns kEndOfStream once the source said so (replay, on_end = stop).
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <system_error>
+
+#include "calib/angle_processor.hpp"
+#include "calib/types.hpp"
+#include "gateway/commands/command_state_machine.hpp"
+#include "gateway/pipeline/angle_status.hpp"
+#include "gateway/pipeline/can_transmitter.hpp"
+#include "gateway/pipeline/cyclic_frames.hpp"
+#include "gateway/pipeline/frame_timing.hpp"
+#include "gateway/pipeline/response_queue.hpp"
+#include "gateway/source/sample_source.hpp"
+
+namespace agw::gateway {
+
+struct PipelineConfig {
+  calib::AngleProcessorConfig processor{};
+  /// Period of the sample timer: frames go out when their deadline is within half of it.
+  std::chrono::nanoseconds tick_period{std::chrono::milliseconds(1)};
+  std::chrono::nanoseconds stale_timeout{std::chrono::milliseconds(50)};
+  bool security_disabled = false;  ///< AngleData.SecurityDisabled
+  std::size_t max_samples_per_tick = 4096;
+};
+
+struct PipelineCounters {
+  std::uint64_t ticks = 0;
+  std::uint64_t samples = 0;
+  std::uint64_t invalid_samples = 0;
+  std::uint64_t source_errors = 0;  ///< read() errors (transient)
+  std::uint64_t stale_periods = 0;  ///< transitions into SensorStale
+  std::uint64_t angle_frames = 0;   ///< AngleData frames built
+  std::uint64_t diagnostics_frames = 0;
+  std::uint64_t frames_not_sent = 0;    ///< cyclic frames the transmitter refused
+  std::uint64_t late_frames = 0;        ///< deadline missed by more than one period
+  std::uint64_t calibration_swaps = 0;  ///< calibrations installed between samples
+  std::uint64_t backlog_ticks = 0;      ///< ticks that hit max_samples_per_tick
+};
+
+enum class TickOutcome : std::uint8_t { kRunning, kEndOfStream };
+
+class Pipeline {
+ public:
+  static constexpr std::size_t kReadChunk = 256;
+
+  /// `machine` (may be null: then `initial` stays in effect), `responses` and `timing` may be
+  /// null. Everything must outlive the pipeline.
+  Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, SampleSource& source,
+           CanTransmitter& tx, CommandStateMachine* machine, const calib::Calibration& initial,
+           ResponseQueue* responses = nullptr, FrameTimingRecorder* timing = nullptr) noexcept;
+
+  TickOutcome tick(std::int64_t now_ns) noexcept;
+
+  [[nodiscard]] const PipelineCounters& counters() const noexcept { return counters_; }
+  [[nodiscard]] const calib::AngleOutput& last_output() const noexcept { return last_; }
+  [[nodiscard]] bool has_output() const noexcept { return have_output_; }
+  [[nodiscard]] bool stale() const noexcept { return stale_; }
+  [[nodiscard]] AngleStatus last_status() const noexcept { return last_status_; }
+  [[nodiscard]] std::error_code last_source_error() const noexcept { return last_error_; }
+  [[nodiscard]] const calib::AngleProcessor& processor() const noexcept { return processor_; }
+
+ private:
+  void process(const calib::Sample& s) noexcept;
+  void send_angle_data(std::int64_t now_ns) noexcept;
+  void send_diagnostics() noexcept;
+  /// true when the frame with deadline `due` is to be sent now; advances the grid.
+  bool due(std::int64_t& next_ns, std::int64_t period_ns, std::int64_t now_ns) noexcept;
+
+  PipelineConfig config_;
+  CyclicFrameEncoder* frames_;
+  SampleSource* source_;
+  CanTransmitter* tx_;
+  CommandStateMachine* machine_;
+  ResponseQueue* responses_;
+  FrameTimingRecorder* timing_;
+  calib::AngleProcessor processor_;
+
+  std::array<calib::Sample, kReadChunk> buffer_{};
+  calib::AngleOutput last_{};
+  bool have_output_ = false;
+  std::int64_t last_sample_mono_ns_ = 0;
+  bool started_ = false;
+  bool ended_ = false;
+  std::int64_t last_arrival_ns_ = 0;
+  bool stale_ = false;
+  std::uint32_t angle_flags_ = 0;  ///< health bits since the previous AngleData frame
+  std::uint32_t diag_flags_ = 0;   ///< health bits since the previous Diagnostics frame
+  bool diag_stale_ = false;        ///< SensorStale since the previous Diagnostics frame
+  std::int64_t next_angle_ns_ = 0;
+  std::int64_t next_diag_ns_ = 0;
+  AngleStatus last_status_ = AngleStatus::kFault;
+  std::error_code last_error_{};
+  protocol::CanFrame frame_{};
+  PipelineCounters counters_{};
+};
+
+}  // namespace agw::gateway
