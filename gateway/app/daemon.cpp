@@ -1,0 +1,516 @@
+// GatewayDaemon: see daemon.hpp and gateway/DESIGN.md.
+#include "gateway/app/daemon.hpp"
+
+#include <fmt/format.h>
+#include <string.h>
+#include <sys/eventfd.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <optional>
+#include <utility>
+
+#include "calib/io/scenario_toml.hpp"
+#include "gateway/app/realtime.hpp"
+#include "gateway/app/sd_notify.hpp"
+#include "gateway/can/can_socket.hpp"
+#include "gateway/can/interface_monitor.hpp"
+#include "gateway/commands/command_frames.hpp"
+#include "gateway/commands/command_state_machine.hpp"
+#include "gateway/commands/job_runner.hpp"
+#include "gateway/loop/event_loop.hpp"
+#include "gateway/pipeline/calib_engine.hpp"
+#include "gateway/pipeline/can_transmitter.hpp"
+#include "gateway/pipeline/cyclic_frames.hpp"
+#include "gateway/pipeline/frame_timing.hpp"
+#include "gateway/pipeline/pipeline.hpp"
+#include "gateway/pipeline/response_queue.hpp"
+#include "gateway/security/security_session.hpp"
+#include "gateway/source/hw/hw_source.hpp"
+#include "gateway/source/replay/replay_source.hpp"
+#include "gateway/source/sim/sim_source.hpp"
+#include "gateway/store/calibration_store.hpp"
+#include "protocol/dbc/parser.hpp"
+
+namespace agw::gateway {
+namespace dbc = protocol::dbc;
+namespace {
+
+std::int64_t monotonic_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+constexpr int kMaxFramesPerWakeup = 64;  // then the loop serves timers before more frames
+constexpr int kErrorFrameLogsPerSecond = 10;
+
+std::string_view link_words(can::LinkState s) {
+  switch (s) {
+    case can::LinkState::up:
+      return "up";
+    case can::LinkState::down:
+      return "down (frames are dropped until it is up again)";
+    case can::LinkState::absent:
+      return "absent (waiting for the interface; re-binding when it appears)";
+    case can::LinkState::closed:
+      return "closed";
+  }
+  return "?";
+}
+
+}  // namespace
+
+struct GatewayDaemon::Parts {
+  GatewayConfig config;
+  const Logger* log = nullptr;
+
+  std::unique_ptr<loop::EventLoop> loop;
+  dbc::Database database;
+  std::optional<CyclicFrameEncoder> frames;
+  std::optional<CommandFrameCodec> commands;
+  std::unique_ptr<SampleSource> source;
+  can::CanSocket socket;
+  can::InterfaceMonitor monitor;
+  std::unique_ptr<SocketTransmitter> tx;
+  SteadyClock clock;
+  SystemRandom random;
+  PosixFileSystem fs;
+  std::unique_ptr<CalibrationStore> store;
+  LoadResult loaded;
+  std::optional<SecuritySession> security;
+  std::unique_ptr<CalibEngine> engine;
+  std::unique_ptr<ResponseQueue> responses;
+  std::unique_ptr<WorkerThread> worker;  // after engine and store: joined before they go
+  int wake_fd = -1;
+  std::unique_ptr<CommandStateMachine> machine;
+  std::unique_ptr<FrameTimingRecorder> timing;
+  std::unique_ptr<Pipeline> pipeline;
+  SystemdNotifier notifier;
+
+  // run-time bookkeeping (event-loop thread)
+  bool end_of_stream = false;
+  std::int64_t stop_ns = 0;  ///< CLOCK_MONOTONIC when the loop returned (signal or end)
+  can::LinkState logged_link = can::LinkState::closed;
+  int error_frame_logs = 0;
+  std::uint64_t error_frames_suppressed = 0;
+  std::uint64_t watchdog_ticks = 0;
+  std::int64_t last_status_ns = 0;
+  struct Seen {
+    std::uint64_t tx_overflow = 0, tx_link_down = 0, tx_errors = 0, rx_overflow = 0;
+    std::uint64_t source_errors = 0, stale_periods = 0, overruns = 0, late_frames = 0;
+    std::uint64_t expired = 0, overflowed = 0, backlog_ticks = 0, rebinds = 0;
+  } seen;
+  bool was_stale = false;
+
+  ~Parts() {
+    if (wake_fd >= 0) ::close(wake_fd);
+  }
+
+  void tick(std::int64_t now_ns) {
+    if (pipeline->tick(now_ns) == TickOutcome::kEndOfStream && !end_of_stream) {
+      end_of_stream = true;
+      log->notice("{}: end of the recording (replay.on_end = \"stop\"): stopping", source->name());
+      loop->stop();
+    }
+  }
+
+  void note_link() {
+    const can::LinkState s = socket.link_state();
+    if (s == logged_link) return;
+    logged_link = s;
+    if (s == can::LinkState::up)
+      log->notice("CAN {}: up", config.interface);
+    else
+      log->warning("CAN {}: {}", config.interface, link_words(s));
+  }
+
+  void on_can_readable() {
+    protocol::CanFrame frame;
+    can::RxMetadata meta;
+    for (int i = 0; i < kMaxFramesPerWakeup; ++i) {
+      std::error_code ec;
+      if (socket.receive(frame, meta, ec)) {
+        if (frame.error) {
+          if (const auto e = can::decode_error_frame(frame)) {
+            if (error_frame_logs < kErrorFrameLogsPerSecond) {
+              ++error_frame_logs;
+              log->warning("CAN {}: error frame: {} (bus state {})", config.interface, *e,
+                           socket.error_state());
+            } else {
+              ++error_frames_suppressed;
+            }
+          }
+          continue;
+        }
+        if (frame.id == commands->command_id() && frame.extended == commands->command_extended())
+          dispatch_frame(*commands, *machine, frame);
+        continue;
+      }
+      if (!ec) break;
+    }
+    note_link();
+  }
+
+  void on_wake() {
+    std::uint64_t v = 0;
+    [[maybe_unused]] const ssize_t n = ::read(wake_fd, &v, sizeof v);
+    machine->poll();
+  }
+
+  void housekeeping() {
+    if (socket.link_state() != can::LinkState::up) socket.refresh_link();
+    note_link();
+    if (error_frames_suppressed > 0) {
+      log->warning("CAN {}: {} more error frames in the last second (not logged one by one)",
+                   config.interface, error_frames_suppressed);
+      error_frames_suppressed = 0;
+    }
+    error_frame_logs = 0;
+
+    const can::CanCounters& cc = socket.counters();
+    if (cc.tx_overflow > seen.tx_overflow)
+      log->warning("CAN {}: TX queue full: {} frames dropped (TxOverflow)", config.interface,
+                   cc.tx_overflow - seen.tx_overflow);
+    if (cc.rx_overflow > seen.rx_overflow)
+      log->warning("CAN {}: the kernel dropped {} received frames (receive queue full)",
+                   config.interface, cc.rx_overflow - seen.rx_overflow);
+    if (cc.tx_errors > seen.tx_errors)
+      log->warning("CAN {}: {} frames not sent (send errors)", config.interface,
+                   cc.tx_errors - seen.tx_errors);
+    if (cc.rebinds > seen.rebinds)
+      log->notice("CAN {}: re-bound to the interface", config.interface);
+    seen.tx_overflow = cc.tx_overflow;
+    seen.rx_overflow = cc.rx_overflow;
+    seen.tx_errors = cc.tx_errors;
+    seen.rebinds = cc.rebinds;
+
+    const PipelineCounters& pc = pipeline->counters();
+    if (pc.source_errors > seen.source_errors)
+      log->warning("{}: {} read errors ({})", source->name(), pc.source_errors - seen.source_errors,
+                   pipeline->last_source_error().message());
+    if (pipeline->stale() != was_stale || pc.stale_periods > seen.stale_periods) {
+      if (pipeline->stale())
+        log->warning("{}: no samples for {} ms: SensorStale, Status FAULT", source->name(),
+                     config.stale_timeout.count());
+      else
+        log->notice("{}: samples again", source->name());
+      was_stale = pipeline->stale();
+    }
+    if (pc.late_frames > seen.late_frames)
+      log->warning("{} cyclic frames were more than one period late",
+                   pc.late_frames - seen.late_frames);
+    if (pc.backlog_ticks > seen.backlog_ticks)
+      log->warning("{} ticks hit source.max_samples_per_tick (the pipeline falls behind)",
+                   pc.backlog_ticks - seen.backlog_ticks);
+    seen.source_errors = pc.source_errors;
+    seen.stale_periods = pc.stale_periods;
+    seen.late_frames = pc.late_frames;
+    seen.backlog_ticks = pc.backlog_ticks;
+
+    const SourceCounters sc = source->counters();
+    if (sc.overruns > seen.overruns)
+      log->warning("{}: {} samples lost or skipped (the process fell behind)", source->name(),
+                   sc.overruns - seen.overruns);
+    seen.overruns = sc.overruns;
+
+    const ResponseQueueCounters& rq = responses->counters();
+    if (rq.expired > seen.expired || rq.overflowed > seen.overflowed)
+      log->warning(
+          "CalResponse frames dropped: {} not sendable within {} ms, {} for a full "
+          "queue",
+          rq.expired - seen.expired, config.response_max_age.count(),
+          rq.overflowed - seen.overflowed);
+    seen.expired = rq.expired;
+    seen.overflowed = rq.overflowed;
+
+    const std::int64_t now = monotonic_ns();
+    if (config.status_interval.count() > 0 &&
+        now - last_status_ns >= std::chrono::nanoseconds(config.status_interval).count()) {
+      last_status_ns = now;
+      const calib::AngleOutput& o = pipeline->last_output();
+      log->info(
+          "status {} angle {:.2f} deg turns {} velocity {:.1f} deg/s, cal {} security {}, "
+          "{} samples, {} frames",
+          to_string(pipeline->last_status()), o.angle_deg, o.turns, o.velocity_dps,
+          to_string(machine->state()), to_string(machine->security_state()), pc.samples,
+          pc.angle_frames + pc.diagnostics_frames);
+    }
+  }
+
+  void watchdog() {
+    // Only while the sampling path is alive: a stuck tick makes systemd restart us.
+    const std::uint64_t ticks = pipeline->counters().ticks;
+    if (ticks != watchdog_ticks) notifier.notify("WATCHDOG=1");
+    watchdog_ticks = ticks;
+  }
+};
+
+GatewayDaemon::GatewayDaemon(std::unique_ptr<Parts> parts) : p_(std::move(parts)) {}
+GatewayDaemon::~GatewayDaemon() = default;
+
+std::int64_t GatewayDaemon::stop_started_ns() const {
+  return p_->stop_ns;
+}
+
+bool GatewayDaemon::job_running() const {
+  const MachineSnapshot s = p_->machine->snapshot();
+  return s.fit_running || s.save_running;
+}
+
+std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create(
+    const GatewayConfig& config, const Logger& log) {
+  auto p = std::make_unique<Parts>();
+  p->config = config;
+  p->log = &log;
+  const GatewayConfig& c = p->config;
+  std::error_code ec;
+
+  // ---- event loop first: SIGTERM/SIGINT blocked before any thread exists
+  p->loop = std::make_unique<loop::EventLoop>(ec);
+  if (ec) return std::unexpected(fmt::format("event loop: {}", ec.message()));
+  if (auto e = p->loop->stop_on_signals())
+    return std::unexpected(fmt::format("signal handling: {}", e.message()));
+
+  // ---- the DBC: frames bound by name
+  {
+    dbc::ParseResult parsed =
+        dbc::parse_file(c.dbc_path, c.dbc_strict ? dbc::Mode::kStrict : dbc::Mode::kTolerant);
+    if (!parsed.ok()) {
+      std::string msg;
+      std::size_t shown = 0;
+      for (const dbc::Diagnostic& d : parsed.diagnostics) {
+        if (d.severity != dbc::Severity::kError) continue;
+        if (shown++ == 5) {
+          msg += "\n  …";
+          break;
+        }
+        msg += (msg.empty() ? "" : "\n  ") + dbc::format(d);
+      }
+      return std::unexpected(msg);
+    }
+    for (const dbc::Diagnostic& d : parsed.diagnostics)
+      if (d.severity == dbc::Severity::kWarning) log.warning("{}", dbc::format(d));
+    p->database = std::move(*parsed.database);
+  }
+  CyclicFrameOptions fo;
+  fo.angle_data_cycle = c.angle_data_cycle;
+  fo.diagnostics_cycle = c.diagnostics_cycle;
+  fo.fd = c.can_fd;
+  fo.brs = c.can_fd_brs;
+  fo.source_name = c.dbc_path;
+  auto frames = CyclicFrameEncoder::create(p->database, fo);
+  if (!frames) return std::unexpected(frames.error());
+  p->frames.emplace(std::move(*frames));
+  auto commands = CommandFrameCodec::create(p->database);
+  if (!commands) return std::unexpected(fmt::format("{}: {}", c.dbc_path, commands.error()));
+  p->commands.emplace(std::move(*commands));
+
+  // ---- the sample source
+  switch (c.source) {
+    case SourceKind::kSim: {
+      auto scenario = calib::io::load_scenario(c.sim_scenario);
+      if (!scenario) return std::unexpected(fmt::format("sim: {}", scenario.error().to_string()));
+      SimSourceOptions so;
+      so.max_lag = c.sim_max_lag;
+      p->source = std::make_unique<SimSource>(std::move(*scenario), so);
+      break;
+    }
+    case SourceKind::kReplay:
+      p->source = std::make_unique<ReplaySource>(c.replay);
+      break;
+    case SourceKind::kHw:
+      p->source = std::make_unique<hw::HwSource>(c.hw);
+      break;
+  }
+  {
+    std::string what;
+    if (const std::error_code e = p->source->start(what))
+      return std::unexpected(
+          fmt::format("source {}: {}", p->source->name(), what.empty() ? e.message() : what));
+  }
+
+  // ---- persistence
+  p->store = std::make_unique<CalibrationStore>(c.store_path, p->fs);
+  p->loaded = p->store->load();
+  switch (p->loaded.status) {
+    case LoadStatus::kLoaded:
+      log.notice("calibration loaded from {} (generation {}{})", c.store_path,
+                 p->loaded.stored.generation,
+                 p->loaded.stored.calibration.calibrated ? "" : ", defaults");
+      break;
+    case LoadStatus::kMissing:
+      log.notice("no stored calibration at {}: defaults in use (NOT_CALIBRATED)", c.store_path);
+      break;
+    default:
+      log.warning("{}", p->loaded.message);
+      log.warning("stored calibration unusable ({}): defaults in use, CalibrationInvalid set",
+                  to_string(p->loaded.status));
+      break;
+  }
+
+  // ---- security
+  if (c.security_enabled) {
+    auto secret = load_secret_file(c.key_file);
+    if (!secret) return std::unexpected(secret.error());
+    p->security.emplace(std::move(*secret), p->clock, p->random);
+  } else {
+    p->security.emplace(SecuritySession::disabled(p->clock, p->random));
+    log.warning(
+        "*** SECURITY DISABLED (bench mode): calibration commands are accepted without "
+        "seed/key; AngleData.SecurityDisabled = 1. Never use this in a vehicle. ***");
+  }
+
+  // ---- CAN
+  const std::array<can::CanFilter, 1> filters = {
+      can::CanFilter::exact(p->commands->command_id(), p->commands->command_extended())};
+  can::CanSocketOptions so;
+  so.filters = filters;
+  so.fd_frames = c.can_fd;
+  so.send_buffer = c.send_buffer;
+  so.allow_absent = true;
+  p->socket = can::CanSocket::open(c.interface, so, ec);
+  if (ec) {
+    if (ec == std::errc::address_family_not_supported)
+      return std::unexpected(
+          fmt::format("CAN {}: this kernel has no SocketCAN ({}); on such a "
+                      "host run the gateway through scripts/vcan-run",
+                      c.interface, ec.message()));
+    return std::unexpected(fmt::format("CAN {}: {}", c.interface, ec.message()));
+  }
+  p->monitor = can::InterfaceMonitor::open(ec);
+  if (ec)
+    log.warning("link monitor (rtnetlink): {}; checking the interface once a second instead",
+                ec.message());
+  p->tx = std::make_unique<SocketTransmitter>(p->socket);
+
+  // ---- commands: engine, responses, worker, state machine
+  p->engine = std::make_unique<CalibEngine>(c.engine);
+  p->responses =
+      std::make_unique<ResponseQueue>(*p->commands, *p->tx, p->clock, c.response_max_age);
+  p->worker = std::make_unique<WorkerThread>();
+  p->wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (p->wake_fd < 0)
+    return std::unexpected(
+        fmt::format("eventfd: {}", std::error_code(errno, std::system_category()).message()));
+  CommandMachineConfig mc;
+  mc.progress_interval = c.progress_interval;
+  mc.log = [&log](std::string_view line) { log.warning("{}", line); };
+  const int wake_fd = p->wake_fd;
+  mc.wake = [wake_fd] {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(wake_fd, &one, sizeof one);
+  };
+  p->machine =
+      std::make_unique<CommandStateMachine>(*p->engine, *p->store, *p->security, *p->worker,
+                                            *p->responses, p->clock, p->loaded, std::move(mc));
+
+  // ---- the pipeline
+  if (!c.timing_file.empty()) p->timing = std::make_unique<FrameTimingRecorder>(c.timing_capacity);
+  PipelineConfig pc;
+  pc.processor = c.processor;
+  pc.tick_period = c.tick_period;
+  pc.stale_timeout = c.stale_timeout;
+  pc.security_disabled = !c.security_enabled;
+  pc.max_samples_per_tick = c.max_samples_per_tick;
+  p->pipeline =
+      std::make_unique<Pipeline>(pc, *p->frames, *p->source, *p->tx, p->machine.get(),
+                                 p->machine->in_effect(), p->responses.get(), p->timing.get());
+
+  // ---- event-loop registrations
+  Parts* parts = p.get();
+  const auto fail_reg = [&](std::string_view what) {
+    return std::unexpected(fmt::format("event loop: {}: {}", what, ec.message()));
+  };
+  p->loop->add_fd(
+      p->socket.fd(), EPOLLIN, [parts](std::uint32_t) { parts->on_can_readable(); }, ec);
+  if (ec) return fail_reg("CAN socket");
+  if (p->monitor.is_open()) {
+    p->loop->add_fd(
+        p->monitor.fd(), EPOLLIN,
+        [parts](std::uint32_t) {
+          auto on_event = [parts](const can::LinkEvent& e) { parts->socket.on_link_event(e); };
+          parts->monitor.drain(on_event);
+          parts->note_link();
+        },
+        ec);
+    if (ec) return fail_reg("link monitor");
+  }
+  p->loop->add_fd(
+      p->wake_fd, EPOLLIN, [parts](std::uint32_t) { parts->on_wake(); }, ec);
+  if (ec) return fail_reg("wake-up eventfd");
+  if (const int fd = p->source->poll_fd(); fd >= 0) {
+    p->loop->add_fd(
+        fd, EPOLLIN, [parts](std::uint32_t) { parts->tick(monotonic_ns()); }, ec);
+    if (ec) return fail_reg("source");
+  }
+  p->loop->add_periodic(
+      c.tick_period, [parts](std::uint64_t) { parts->tick(monotonic_ns()); }, ec);
+  if (ec) return fail_reg("sample timer");
+  p->loop->add_periodic(
+      c.command_poll_interval, [parts](std::uint64_t) { parts->machine->poll(); }, ec);
+  if (ec) return fail_reg("command timer");
+  p->loop->add_periodic(
+      std::chrono::seconds(1), [parts](std::uint64_t) { parts->housekeeping(); }, ec);
+  if (ec) return fail_reg("housekeeping timer");
+  if (c.sd_notify) {
+    p->notifier = SystemdNotifier::from_environment();
+    if (const auto interval = p->notifier.watchdog_interval()) {
+      p->loop->add_periodic(
+          *interval / 2, [parts](std::uint64_t) { parts->watchdog(); }, ec);
+      if (ec) return fail_reg("watchdog timer");
+    }
+  }
+
+  // ---- real-time settings last: they apply to this (the event-loop) thread only
+  if (!apply_realtime(c, log)) return std::unexpected("real-time settings failed");
+
+  return std::unique_ptr<GatewayDaemon>(new GatewayDaemon(std::move(p)));
+}
+
+int GatewayDaemon::run() {
+  Parts& p = *p_;
+  const GatewayConfig& c = p.config;
+  p.note_link();
+  p.log->notice(
+      "running: source {}, CAN {}{}, AngleData 0x{:X} every {} ms, Diagnostics 0x{:X} "
+      "every {} ms, commands 0x{:X} → 0x{:X}, security {}",
+      p.source->name(), c.interface, c.can_fd ? " (FD)" : "", p.frames->angle_data_id(),
+      std::chrono::duration_cast<std::chrono::milliseconds>(p.frames->angle_data_period()).count(),
+      p.frames->diagnostics_id(),
+      std::chrono::duration_cast<std::chrono::milliseconds>(p.frames->diagnostics_period()).count(),
+      p.commands->command_id(), p.commands->response_id(),
+      c.security_enabled ? "seed/key" : "DISABLED");
+  p.notifier.notify(
+      fmt::format("READY=1\nSTATUS=running on {} with source {}", c.interface, p.source->name()));
+
+  const std::error_code ec = p.loop->run();
+  p.stop_ns = monotonic_ns();
+  p.notifier.notify("STOPPING=1");
+  int status = 0;
+  if (ec) {
+    p.log->error("event loop failed: {}", ec.message());
+    status = 1;
+  } else if (const int sig = p.loop->last_signal(); sig != 0) {
+    p.log->notice("{} received: stopping", sigabbrev_np(sig)
+                                               ? fmt::format("SIG{}", sigabbrev_np(sig))
+                                               : fmt::format("signal {}", sig));
+  }
+  if (p.timing) {
+    std::string what;
+    if (p.timing->write_csv(c.timing_file, what))
+      p.log->error("timing record: {}", what);
+    else
+      p.log->info("timing record: {} AngleData frames written to {}", p.timing->size(),
+                  c.timing_file);
+  }
+  p.source->stop();
+  const PipelineCounters& pc = p.pipeline->counters();
+  p.log->info("{} samples, {} AngleData and {} Diagnostics frames", pc.samples, pc.angle_frames,
+              pc.diagnostics_frames);
+  return status;
+}
+
+}  // namespace agw::gateway

@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# Smoke test of angle-gateway on vcan0 (run through scripts/vcan-run): it starts with the sim
+# source and seed/key security, sends AngleData and Diagnostics at about their cycle times
+# (decoded with dbc-tool), answers READ_PARAMETER with exactly one CalResponse, and exits 0
+# within 100 ms of SIGTERM. The thorough end-to-end suite is vcan_tests/.
+# Usage: vcan_smoke.sh ANGLE_GATEWAY DBC_TOOL REPO
+set -uo pipefail
+gw=$1
+tool=$2
+repo=$3
+work=$(mktemp -d "${TMPDIR:-/tmp}/agw-smoke.XXXXXX")
+gwpid= dumppid=
+cleanup() {
+  [[ -n $gwpid ]] && kill -KILL "$gwpid" 2>/dev/null
+  [[ -n $dumppid ]] && kill "$dumppid" 2>/dev/null
+  rm -rf "$work"
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*"
+  echo "--- gateway log:"
+  cat "$work/gw.log"
+  exit 1
+}
+
+ip link show vcan0 >/dev/null 2>&1 || fail "vcan0 does not exist (run through scripts/vcan-run)"
+umask 077
+openssl rand -hex 32 >"$work/key"
+cat >"$work/gw.toml" <<EOT
+[can]
+interface = "vcan0"
+[dbc]
+path = "$repo/dbc/angle_gateway.dbc"
+[sim]
+scenario = "demo"
+[store]
+path = "$work/calibration.json"
+[security]
+key_file = "$work/key"
+[log]
+format = "plain"
+EOT
+
+candump -L vcan0 >"$work/dump.log" &
+dumppid=$!
+"$gw" --config "$work/gw.toml" 2>"$work/gw.log" &
+gwpid=$!
+for _ in $(seq 100); do
+  grep -q 'running:' "$work/gw.log" && break
+  kill -0 "$gwpid" 2>/dev/null || fail "angle-gateway exited during start-up"
+  sleep 0.05
+done
+grep -q 'running:' "$work/gw.log" || fail "angle-gateway did not report 'running' within 5 s"
+sleep 1
+cansend vcan0 6F0#0A0B000000000000 # READ_PARAMETER STORE_GENERATION
+sleep 0.5
+
+t0=$(date +%s%N)
+kill -TERM "$gwpid"
+wait "$gwpid"
+rc=$?
+t1=$(date +%s%N)
+gwpid=
+stop_ms=$(((t1 - t0) / 1000000))
+sleep 0.1
+kill "$dumppid" 2>/dev/null
+wait "$dumppid" 2>/dev/null
+dumppid=
+
+[[ $rc == 0 ]] || fail "exit status $rc after SIGTERM, expected 0"
+grep -q 'SIGTERM received: stopping' "$work/gw.log" || fail "no 'SIGTERM received' log line"
+# The daemon's own part (signal taken → teardown done) must stay within 100 ms. Signal
+# delivery and the kernel's process teardown depend on the machine: a UML guest on a loaded host
+# takes hundreds of ms for `sleep` too, so the wall time is reported next to that baseline.
+own_ms=$(sed -n 's/.*stopped (exit status 0), \([0-9.]*\) ms after the stop request.*/\1/p' "$work/gw.log")
+[[ -n $own_ms ]] || fail "no 'stopped (exit status 0), N ms' log line"
+awk -v t="$own_ms" 'BEGIN { exit !(t < 100) }' || fail "the daemon took $own_ms ms to stop (limit 100 ms)"
+sleep 30 &
+spid=$!
+sleep 0.5
+s0=$(date +%s%N)
+kill -TERM "$spid"
+wait "$spid" 2>/dev/null
+s1=$(date +%s%N)
+echo "ok   exit 0; stop took $own_ms ms in the daemon, $stop_ms ms SIGTERM → reaped (\`sleep\` here: $(((s1 - s0) / 1000000)) ms)"
+
+angle=$(grep -c ' 190#' "$work/dump.log")
+diag=$(grep -c ' 191#' "$work/dump.log")
+# ≥ 1.5 s of frames at 10 ms / 100 ms; a loaded guest may lose a few ticks, not most.
+((angle >= 100)) || fail "only $angle AngleData frames in ~1.5 s"
+((diag >= 10)) || fail "only $diag Diagnostics frames in ~1.5 s"
+echo "ok   $angle AngleData and $diag Diagnostics frames"
+
+responses=$(grep -c ' 6F8#' "$work/dump.log")
+[[ $responses == 1 ]] || fail "$responses CalResponse frames, expected exactly 1"
+grep -Eq ' 6F8#0A00..0B' "$work/dump.log" ||
+  fail "CalResponse is not an ACK of READ_PARAMETER 11: $(grep ' 6F8#' "$work/dump.log")"
+echo "ok   READ_PARAMETER answered once: $(grep -o '6F8#[0-9A-F]*' "$work/dump.log")"
+
+"$tool" decode "$repo/dbc/angle_gateway.dbc" "$work/dump.log" >"$work/decoded.txt" 2>&1 ||
+  fail "dbc-tool decode failed: $(head -5 "$work/decoded.txt")"
+grep -q 'AngleData(' "$work/decoded.txt" || fail "no decoded AngleData"
+grep -q "Status: 'NOT_CALIBRATED'" "$work/decoded.txt" ||
+  fail "AngleData Status is not NOT_CALIBRATED: $(grep -m1 AngleData "$work/decoded.txt")"
+grep -q "SecurityDisabled: 'SECURED'" "$work/decoded.txt" || fail "SecurityDisabled is not SECURED"
+echo "ok   decoded: $(grep -m1 'AngleData(' "$work/decoded.txt" | sed 's/.*:: //')"
+echo "all checks passed"
