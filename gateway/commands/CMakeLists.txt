@@ -26,7 +26,7 @@ agw_add_gtest(agw_gateway_calib_engine_tests
 
 # Own binary: it replaces the global operator new to count allocations.
 agw_add_gtest(agw_gateway_sampling_alloc_tests
-  SOURCES tests/sampling_path_alloc_test.cpp
+  SOURCES tests/sampling_path_alloc_test.cpp tests/counting_new.cpp
   LIBS agw_gateway_calib_engine OpenSSL::Crypto)
 
 agw_add_benchmark(agw_gateway_handover_bench

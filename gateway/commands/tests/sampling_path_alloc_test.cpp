@@ -5,27 +5,13 @@
 
 #include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 
 #include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/tests/commands_test_support.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
+// In its own translation unit (counting_new.cpp), so that the compiler does not see
+// malloc-based new next to the free-based delete (-Wmismatched-new-delete).
+extern std::atomic<long> g_allocations;
 
 namespace agw::gateway {
 namespace {
