@@ -500,11 +500,12 @@ int GatewayDaemon::run() {
   }
   if (p.timing) {
     std::string what;
+    const std::int64_t t0 = monotonic_ns();
     if (p.timing->write_csv(c.timing_file, what))
       p.log->error("timing record: {}", what);
     else
-      p.log->info("timing record: {} AngleData frames written to {}", p.timing->size(),
-                  c.timing_file);
+      p.log->info("timing record: {} AngleData frames written to {} in {:.1f} ms", p.timing->size(),
+                  c.timing_file, static_cast<double>(monotonic_ns() - t0) * 1e-6);
   }
   p.source->stop();
   const PipelineCounters& pc = p.pipeline->counters();

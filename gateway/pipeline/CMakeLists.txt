@@ -12,7 +12,7 @@ target_link_libraries(agw_gateway_pipeline
 
 agw_add_gtest(agw_gateway_pipeline_test
   SOURCES tests/cyclic_frames_test.cpp tests/pipeline_test.cpp tests/angle_status_test.cpp
-          tests/response_queue_test.cpp tests/calib_engine_test.cpp
+          tests/response_queue_test.cpp tests/calib_engine_test.cpp tests/frame_timing_test.cpp
   LIBS agw_gateway_pipeline agw_source_sim agw_calib_sim agw_dbc)
 # Its own executable: it replaces the global operator new.
 agw_add_gtest(agw_gateway_pipeline_alloc_test

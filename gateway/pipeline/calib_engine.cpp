@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <new>
 #include <numbers>
 #include <thread>
+#include <type_traits>
 
 #include "calib/calibrate.hpp"
 
@@ -46,7 +48,17 @@ void electrical_figures(FitFigures& f, const calib::ElectricalParams& p,
 }  // namespace
 
 CalibEngine::CalibEngine(const CalibEngineConfig& config)
-    : config_(config), buffer_(std::max<std::size_t>(config.max_samples, 16)) {}
+    : config_(config),
+      storage_(std::make_unique_for_overwrite<std::byte[]>(
+          std::max<std::size_t>(config.max_samples, 16) * sizeof(calib::Sample))),
+      capacity_(std::max<std::size_t>(config.max_samples, 16)) {}
+
+static_assert(alignof(calib::Sample) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__);
+static_assert(std::is_trivially_copyable_v<calib::Sample>);
+
+const calib::Sample* CalibEngine::samples() const noexcept {
+  return std::launder(reinterpret_cast<const calib::Sample*>(storage_.get()));
+}
 
 void CalibEngine::stop() noexcept {
   accepting_.store(false, std::memory_order_seq_cst);
@@ -92,8 +104,9 @@ void CalibEngine::feed(const calib::Sample& s) noexcept {
     if (std::abs(wrap180(phi - kept_phi_deg_)) >= config_.min_step_deg) keep = true;
   }
   if (keep) {
-    if (count_ < buffer_.size()) {
-      buffer_[count_++] = s;
+    if (count_ < capacity_) {
+      ::new (storage_.get() + count_ * sizeof(calib::Sample)) calib::Sample(s);
+      ++count_;
       kept_phi_deg_ = phi;
     } else {
       ++dropped_;
@@ -156,7 +169,7 @@ std::expected<FitOutcome, FitFailure> CalibEngine::fit() {
     request.orders = calib::HarmonicOrders::from_mask(plan_.harmonic_mask);
     request.reference = calib::AngleReference::constant_speed();
   }
-  const auto r = calib::calibrate(std::span<const calib::Sample>(buffer_.data(), count_), request);
+  const auto r = calib::calibrate(std::span<const calib::Sample>(samples(), count_), request);
   if (!r) return std::unexpected(failure_of(r.error()));
   out.calibration = r->calibration;
   out.calibration.zero_offset_deg = in_effect_.zero_offset_deg;

@@ -3,11 +3,12 @@
 // same path as `angle-calib fit`) or the multipoint table builder.
 //
 // Contract (CalibrationEngine's, plus):
-//  - The sample buffer (max_samples) is allocated once, at construction; feed() copies into it
-//    and does no allocation, lock or I/O. A sample is kept when the electrical angle (from the
-//    calibration in effect at begin()) moved at least min_step_deg since the last kept one, so
-//    a shaft at rest does not fill the buffer and slow turns are not over-sampled. When the
-//    buffer is full, later samples are not kept (progress still counts).
+//  - The sample buffer (max_samples) is allocated once, at construction, and not touched
+//    before it is used (no page is faulted in, or freed at exit, for capacity never used);
+//    feed() copies into it and does no allocation, lock or I/O. A sample is kept when the
+//    electrical angle (from the calibration in effect at begin()) moved at least min_step_deg since
+//    the last kept one, so a shaft at rest does not fill the buffer and slow turns are not
+//    over-sampled. When the buffer is full, later samples are not kept (progress still counts).
 //  - Revolutions = net mechanical rotation (electrical travel / 720°) since begin(): noise at
 //    rest does not add up; reversing motion unwinds. complete = revolutions ≥ the plan's.
 //  - stop() waits until a feed() running on another thread has left the buffer.
@@ -23,7 +24,7 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
-#include <vector>
+#include <memory>
 
 #include "calib/electrical.hpp"
 #include "calib/multipoint_table.hpp"
@@ -53,8 +54,12 @@ class CalibEngine final : public CalibrationEngine {
   [[nodiscard]] std::uint64_t dropped_samples() const noexcept { return dropped_; }
 
  private:
+  [[nodiscard]] const calib::Sample* samples() const noexcept;
+
   CalibEngineConfig config_;
-  std::vector<calib::Sample> buffer_;
+  /// Raw storage for `capacity_` samples; slots [0, count_) hold samples (placement new).
+  std::unique_ptr<std::byte[]> storage_;
+  std::size_t capacity_ = 0;
 
   // set by begin() (control thread) before accepting_ is released
   CollectionPlan plan_{};

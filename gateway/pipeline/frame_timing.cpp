@@ -9,12 +9,15 @@
 
 namespace agw::gateway {
 
-FrameTimingRecorder::FrameTimingRecorder(std::size_t capacity) : ring_(capacity) {}
+FrameTimingRecorder::FrameTimingRecorder(std::size_t capacity)
+    : storage_(std::make_unique_for_overwrite<std::byte[]>(capacity * sizeof(FrameTiming))),
+      capacity_(capacity) {}
 
 const FrameTiming& FrameTimingRecorder::at(std::size_t i) const noexcept {
-  const std::size_t first =
-      total_ <= ring_.size() ? 0 : static_cast<std::size_t>(total_ % ring_.size());
-  return ring_[(first + i) % ring_.size()];
+  const std::size_t first = total_ <= capacity_ ? 0 : static_cast<std::size_t>(total_ % capacity_);
+  const std::size_t slot = (first + i) % capacity_;
+  return *std::launder(
+      reinterpret_cast<const FrameTiming*>(storage_.get() + slot * sizeof(FrameTiming)));
 }
 
 std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::string& what) const {

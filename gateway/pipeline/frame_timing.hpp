@@ -1,7 +1,8 @@
 // gateway/pipeline/frame_timing.hpp — for the latency benchmark: one record per AngleData frame
 // (its sequence number, alive counter, the CLOCK_MONOTONIC time of the sample it carries, and
-// the CLOCK_MONOTONIC / CLOCK_REALTIME times just before send()), kept in a ring preallocated
-// at start-up and written to a CSV file at exit. record() does no allocation and no I/O.
+// the CLOCK_MONOTONIC / CLOCK_REALTIME times just before send()), kept in a ring allocated at
+// start-up (its pages are touched only as records arrive) and written to a CSV file at exit.
+// record() does no allocation and no I/O.
 //
 // The sample's CLOCK_REALTIME time, comparable with a receiving socket's SO_TIMESTAMP, is
 //   sample_real_ns = send_real_ns − (send_mono_ns − sample_mono_ns)
@@ -10,9 +11,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <new>
 #include <string>
 #include <system_error>
-#include <vector>
 
 namespace agw::gateway {
 
@@ -31,13 +33,13 @@ class FrameTimingRecorder {
   explicit FrameTimingRecorder(std::size_t capacity);
 
   void record(const FrameTiming& t) noexcept {
-    if (ring_.empty()) return;
-    ring_[total_ % ring_.size()] = t;
+    if (capacity_ == 0) return;
+    ::new (storage_.get() + (total_ % capacity_) * sizeof(FrameTiming)) FrameTiming(t);
     ++total_;
   }
   [[nodiscard]] std::uint64_t total() const noexcept { return total_; }
   [[nodiscard]] std::size_t size() const noexcept {
-    return total_ < ring_.size() ? static_cast<std::size_t>(total_) : ring_.size();
+    return total_ < capacity_ ? static_cast<std::size_t>(total_) : capacity_;
   }
   /// i-th kept record, oldest first.
   [[nodiscard]] const FrameTiming& at(std::size_t i) const noexcept;
@@ -47,7 +49,8 @@ class FrameTimingRecorder {
   std::error_code write_csv(const std::string& path, std::string& what) const;
 
  private:
-  std::vector<FrameTiming> ring_;
+  std::unique_ptr<std::byte[]> storage_;  ///< capacity_ slots, constructed as records arrive
+  std::size_t capacity_ = 0;
   std::uint64_t total_ = 0;
 };
 

@@ -1,6 +1,6 @@
 # gateway/app tests: configuration (host), the command line (host, no CAN needed), and a smoke
 # test of the daemon on vcan0 through scripts/vcan-run (label vcan).
-agw_add_gtest(agw_gateway_app_test SOURCES config_test.cpp LIBS agw_gateway_app)
+agw_add_gtest(agw_gateway_app_test SOURCES config_test.cpp process_test.cpp LIBS agw_gateway_app)
 
 add_test(NAME angle_gateway_cli
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:angle-gateway>

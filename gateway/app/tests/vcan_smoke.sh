@@ -41,7 +41,12 @@ key_file = "$work/key"
 format = "plain"
 EOT
 
-candump -L vcan0 >"$work/dump.log" &
+"$gw" --config "$work/gw.toml" --check 2>"$work/check.log" ||
+  fail "--check failed: $(cat "$work/check.log")"
+grep -q 'configuration OK' "$work/check.log" || fail "--check did not say 'configuration OK'"
+echo "ok   --check"
+
+candump -L vcan0 >"$work/dump.log" 2>/dev/null &
 dumppid=$!
 "$gw" --config "$work/gw.toml" 2>"$work/gw.log" &
 gwpid=$!
@@ -55,6 +60,33 @@ sleep 1
 cansend vcan0 6F0#0A0B000000000000 # READ_PARAMETER STORE_GENERATION
 sleep 0.5
 
+# Interface down and up again: the gateway keeps running and frames flow again (candump
+# itself ends at ENETDOWN, so a second one listens after the link is back).
+if [[ ${AGW_VCAN_NET_ADMIN:-0} == 1 ]]; then
+  ip link set vcan0 down
+  sleep 0.3
+  ip link set vcan0 up
+  for _ in $(seq 60); do
+    (($(grep -c 'CAN vcan0: up' "$work/gw.log") >= 2)) && break
+    sleep 0.05
+  done
+  (($(grep -c 'CAN vcan0: up' "$work/gw.log") >= 2)) || fail "no 'CAN vcan0: up' log line after up"
+  candump -L vcan0 >"$work/after-up.log" &
+  pid2=$!
+  sleep 0.7
+  kill "$pid2"
+  kill -0 "$gwpid" 2>/dev/null || fail "angle-gateway died when vcan0 went down"
+  n=$(grep -c ' 190#' "$work/after-up.log")
+  ((n >= 20)) || fail "only $n AngleData frames in 0.7 s after vcan0 came back"
+  grep -q 'CAN vcan0: down' "$work/gw.log" || fail "no log line for vcan0 going down"
+  echo "ok   vcan0 down/up: still running, $n AngleData frames in 0.7 s after up"
+  candump -L vcan0 >>"$work/dump.log" &
+  dumppid2=$!
+else
+  echo "NOTE: vcan0 down/up not exercised here (no CAP_NET_ADMIN); vcan_tests/ covers it"
+  dumppid2=
+fi
+
 t0=$(date +%s%N)
 kill -TERM "$gwpid"
 wait "$gwpid"
@@ -63,8 +95,8 @@ t1=$(date +%s%N)
 gwpid=
 stop_ms=$(((t1 - t0) / 1000000))
 sleep 0.1
-kill "$dumppid" 2>/dev/null
-wait "$dumppid" 2>/dev/null
+kill "$dumppid" ${dumppid2:-} 2>/dev/null
+wait "$dumppid" ${dumppid2:-} 2>/dev/null
 dumppid=
 
 [[ $rc == 0 ]] || fail "exit status $rc after SIGTERM, expected 0"

@@ -1,0 +1,66 @@
+// FrameTimingRecorder: the ring keeps the latest records, oldest first, and the CSV written at
+// exit reads back to the same values.
+#include "gateway/pipeline/frame_timing.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace agw::gateway {
+namespace {
+
+FrameTiming record(std::uint64_t seq) {
+  FrameTiming t;
+  t.sequence = seq;
+  t.alive = static_cast<std::uint8_t>(seq % 15);
+  t.result = seq == 3 ? 1 : 0;
+  t.sample_mono_ns = 1'000'000 * static_cast<std::int64_t>(seq);
+  t.send_mono_ns = t.sample_mono_ns + 250'000;
+  t.send_real_ns = 1'700'000'000'000'000'000 + t.send_mono_ns;
+  return t;
+}
+
+TEST(FrameTiming, RingKeepsTheLatestOldestFirst) {
+  FrameTimingRecorder r(3);
+  EXPECT_EQ(r.size(), 0u);
+  for (std::uint64_t i = 0; i < 5; ++i)
+    r.record(record(i));
+  EXPECT_EQ(r.total(), 5u);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_EQ(r.at(0).sequence, 2u);
+  EXPECT_EQ(r.at(1).sequence, 3u);
+  EXPECT_EQ(r.at(2).sequence, 4u);
+}
+
+TEST(FrameTiming, CsvReadsBack) {
+  FrameTimingRecorder r(10);
+  for (std::uint64_t i = 0; i < 4; ++i)
+    r.record(record(i));
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("agw-timing-" + std::to_string(::getpid()) + ".csv");
+  std::string what;
+  ASSERT_FALSE(r.write_csv(path.string(), what)) << what;
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);)
+    lines.push_back(l);
+  ASSERT_EQ(lines.size(), 5u);
+  EXPECT_EQ(lines[0], "sequence,alive,result,sample_mono_ns,send_mono_ns,send_real_ns");
+  EXPECT_EQ(lines[4], "3,3,1,3000000,3250000,1700000000003250000");
+  EXPECT_FALSE(std::filesystem::exists(path.string() + ".tmp"));
+  std::filesystem::remove(path);
+}
+
+TEST(FrameTiming, UnwritableFileIsReported) {
+  FrameTimingRecorder r(1);
+  std::string what;
+  EXPECT_TRUE(r.write_csv("/nonexistent-dir/t.csv", what));
+  EXPECT_NE(what.find("/nonexistent-dir/t.csv.tmp"), std::string::npos) << what;
+}
+
+}  // namespace
+}  // namespace agw::gateway
