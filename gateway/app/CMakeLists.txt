@@ -9,7 +9,7 @@ add_library(agw_gateway_app STATIC
 target_link_libraries(agw_gateway_app
   PUBLIC agw_warnings agw_gateway_pipeline agw_source_sim agw_source_replay agw_source_hw
          agw_gateway_loop agw_gateway_can agw_gateway_store agw_gateway_security
-         agw_gateway_commands agw_calib_io fmt::fmt
+         agw_gateway_commands agw_gateway_calib_engine agw_calib_io fmt::fmt
   PRIVATE tomlplusplus::tomlplusplus)
 
 add_executable(angle-gateway main.cpp)

@@ -441,8 +441,7 @@ bool read_document(Reader& r, const toml::table& root, GatewayConfig& c) {
                        })},
                       {"calibration",
                        r.section({
-                           {"max_samples", r.integer(c.engine.max_samples, 1024, 50'000'000)},
-                           {"min_step_deg", r.number(c.engine.min_step_deg, 0.0, 90.0)},
+                           {"max_samples", r.integer(c.engine.capacity, 1024, 50'000'000)},
                            {"progress_interval_ms", r.millis(c.progress_interval, 1, 60'000)},
                            {"response_max_age_ms", r.millis(c.response_max_age, 1, 600'000)},
                            {"poll_interval_ms", r.millis(c.command_poll_interval, 1, 1000)},

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "calib/angle_processor.hpp"
-#include "gateway/pipeline/calib_engine.hpp"
+#include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/source/hw/hw_config.hpp"
 #include "gateway/source/replay/replay_source.hpp"
 
@@ -71,7 +71,7 @@ struct GatewayConfig {
   calib::AngleProcessorConfig processor{};
 
   // [calibration]
-  CalibEngineConfig engine{};
+  CalibCoreEngineConfig engine{};
   std::chrono::milliseconds progress_interval{50};
   std::chrono::milliseconds response_max_age{1000};
   std::chrono::milliseconds command_poll_interval{10};

@@ -17,11 +17,11 @@
 #include "gateway/app/sd_notify.hpp"
 #include "gateway/can/can_socket.hpp"
 #include "gateway/can/interface_monitor.hpp"
+#include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/command_frames.hpp"
 #include "gateway/commands/command_state_machine.hpp"
 #include "gateway/commands/job_runner.hpp"
 #include "gateway/loop/event_loop.hpp"
-#include "gateway/pipeline/calib_engine.hpp"
 #include "gateway/pipeline/can_transmitter.hpp"
 #include "gateway/pipeline/cyclic_frames.hpp"
 #include "gateway/pipeline/frame_timing.hpp"
@@ -81,7 +81,7 @@ struct GatewayDaemon::Parts {
   std::unique_ptr<CalibrationStore> store;
   LoadResult loaded;
   std::optional<SecuritySession> security;
-  std::unique_ptr<CalibEngine> engine;
+  std::unique_ptr<CalibCoreEngine> engine;
   std::unique_ptr<ResponseQueue> responses;
   std::unique_ptr<WorkerThread> worker;  // after engine and store: joined before they go
   int wake_fd = -1;
@@ -387,7 +387,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   p->tx = std::make_unique<SocketTransmitter>(p->socket);
 
   // ---- commands: engine, responses, worker, state machine
-  p->engine = std::make_unique<CalibEngine>(c.engine);
+  p->engine = std::make_unique<CalibCoreEngine>(c.engine);
   p->responses =
       std::make_unique<ResponseQueue>(*p->commands, *p->tx, p->clock, c.response_max_age);
   p->worker = std::make_unique<WorkerThread>();

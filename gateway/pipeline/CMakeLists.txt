@@ -4,7 +4,6 @@ add_library(agw_gateway_pipeline STATIC
   cyclic_frames.cpp
   response_queue.cpp
   frame_timing.cpp
-  calib_engine.cpp
   pipeline.cpp)
 target_link_libraries(agw_gateway_pipeline
   PUBLIC agw_warnings agw_calib agw_protocol agw_gateway_can agw_gateway_commands agw_source_api
@@ -12,9 +11,9 @@ target_link_libraries(agw_gateway_pipeline
 
 agw_add_gtest(agw_gateway_pipeline_test
   SOURCES tests/cyclic_frames_test.cpp tests/pipeline_test.cpp tests/angle_status_test.cpp
-          tests/response_queue_test.cpp tests/calib_engine_test.cpp tests/frame_timing_test.cpp
+          tests/response_queue_test.cpp tests/frame_timing_test.cpp
   LIBS agw_gateway_pipeline agw_source_sim agw_calib_sim agw_dbc)
 # Its own executable: it replaces the global operator new.
 agw_add_gtest(agw_gateway_pipeline_alloc_test
   SOURCES tests/pipeline_alloc_test.cpp tests/counting_new.cpp
-  LIBS agw_gateway_pipeline agw_source_sim agw_calib_sim agw_dbc)
+  LIBS agw_gateway_pipeline agw_gateway_calib_engine agw_source_sim agw_calib_sim agw_dbc)

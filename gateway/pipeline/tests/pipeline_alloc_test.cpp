@@ -11,10 +11,10 @@
 #include <filesystem>
 
 #include "calib/sim/scenarios.hpp"
+#include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/command_frames.hpp"
 #include "gateway/commands/command_state_machine.hpp"
 #include "gateway/commands/job_runner.hpp"
-#include "gateway/pipeline/calib_engine.hpp"
 #include "gateway/pipeline/pipeline.hpp"
 #include "gateway/pipeline/response_queue.hpp"
 #include "gateway/pipeline/tests/counting_new.hpp"
@@ -65,7 +65,7 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   CalibrationStore store((dir / "cal.json").string(), fs);
   const LoadResult loaded = store.load();
   SecuritySession security = SecuritySession::disabled(clock, random);
-  CalibEngine engine;
+  CalibCoreEngine engine;
   ResponseQueue responses(*codec, tx, clock);
   WorkerThread worker;
   CommandStateMachine machine(engine, store, security, worker, responses, clock, loaded);
