@@ -25,10 +25,11 @@ set(AGW_VCAN_PYTHON "/usr/bin/python3" CACHE FILEPATH
     "Python with Debian's python3-can and python3-pytest (not a pyenv one)")
 set(AGW_VCAN_DEFAULT_TIMEOUT 600 CACHE STRING "Default per-test timeout of vcan tests (s)")
 
-# agw_add_vcan_test(NAME n COMMAND cmd... [TIMEOUT s] [LABELS l...] [ENVIRONMENT k=v...]
-#                   [WORKING_DIRECTORY d])
+# agw_add_vcan_test(NAME n COMMAND cmd... [TIMEOUT s] [NICE n] [LABELS l...]
+#                   [ENVIRONMENT k=v...] [WORKING_DIRECTORY d])
+# NICE: vcan-run --nice (the guest's scheduling priority; for timing checks on a busy host).
 function(agw_add_vcan_test)
-  cmake_parse_arguments(V "" "NAME;TIMEOUT;WORKING_DIRECTORY" "COMMAND;LABELS;ENVIRONMENT"
+  cmake_parse_arguments(V "" "NAME;TIMEOUT;WORKING_DIRECTORY;NICE" "COMMAND;LABELS;ENVIRONMENT"
                         ${ARGN})
   if(NOT V_NAME OR NOT V_COMMAND)
     message(FATAL_ERROR "agw_add_vcan_test: NAME and COMMAND are required")
@@ -42,7 +43,11 @@ function(agw_add_vcan_test)
   math(EXPR ctest_timeout "${V_TIMEOUT} + 60")
   set(env "AGW_BINARY_DIR=${PROJECT_BINARY_DIR}" "AGW_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       ${V_ENVIRONMENT})
-  add_test(NAME ${V_NAME} COMMAND ${AGW_VCAN_RUN} --timeout ${V_TIMEOUT} -- ${V_COMMAND}
+  set(nice_args)
+  if(NOT "${V_NICE}" STREQUAL "")
+    set(nice_args --nice ${V_NICE})
+  endif()
+  add_test(NAME ${V_NAME} COMMAND ${AGW_VCAN_RUN} --timeout ${V_TIMEOUT} ${nice_args} -- ${V_COMMAND}
            WORKING_DIRECTORY "${V_WORKING_DIRECTORY}")
   set_tests_properties(${V_NAME} PROPERTIES
     LABELS "vcan;${V_LABELS}"
@@ -69,14 +74,17 @@ function(agw_add_vcan_gtest target)
                     LABELS ${G_LABELS})
 endfunction()
 
-# agw_add_vcan_pytest(NAME n FILE test_x.py [TIMEOUT s] [LABELS ...] [ARGS ...])
+# agw_add_vcan_pytest(NAME n FILE test_x.py [TIMEOUT s] [NICE n] [LABELS ...] [ARGS ...])
 # Runs one pytest file of vcan_tests/ (fixtures in conftest.py, helpers in vcan_harness.py)
 # with Debian's Python; no bytecode or cache files are written to the source tree.
 function(agw_add_vcan_pytest)
-  cmake_parse_arguments(P "" "NAME;FILE;TIMEOUT" "LABELS;ARGS" ${ARGN})
+  cmake_parse_arguments(P "" "NAME;FILE;TIMEOUT;NICE" "LABELS;ARGS" ${ARGN})
   set(timeout_args)
   if(P_TIMEOUT)
     set(timeout_args TIMEOUT ${P_TIMEOUT})
+  endif()
+  if(NOT "${P_NICE}" STREQUAL "")
+    list(APPEND timeout_args NICE ${P_NICE})
   endif()
   agw_add_vcan_test(NAME ${P_NAME}
     COMMAND ${AGW_VCAN_PYTHON} -m pytest -v -p no:cacheprovider -W ignore::DeprecationWarning

@@ -26,3 +26,13 @@ add_executable(agw_vcan_periodic_sender tools/periodic_sender.cpp)
 target_link_libraries(agw_vcan_periodic_sender PRIVATE agw_warnings CLI11::CLI11 fmt::fmt)
 # CLI11's headers trip g++ 12's -Wnull-dereference (a false positive inside std::string).
 set_source_files_properties(tools/periodic_sender.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+
+# The end-to-end suite of issue 5: the real angle-gateway on vcan0, judged over CAN only.
+# --nice -19 raises the guest's scheduling priority on a busy host (needs CAP_SYS_NICE; without
+# it vcan-run says so and runs anyway): the timing checks judge the gateway, not the neighbours.
+set(AGW_VCAN_E2E_NICE "-19" CACHE STRING "vcan-run --nice for the end-to-end tests ('' = none)")
+set(e2e_pytest_args -rA)
+foreach(t cyclic calibration refusals)
+  agw_add_vcan_pytest(NAME vcan_e2e_${t} FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py
+                      TIMEOUT 600 NICE "${AGW_VCAN_E2E_NICE}" ARGS ${e2e_pytest_args})
+endforeach()

@@ -1,8 +1,18 @@
 """pytest fixtures for the vcan end-to-end tests (see vcan_harness.py for the building blocks)."""
 
+import os
+
 import pytest
 
 import vcan_harness as h
+
+
+def pytest_configure(config):
+    # The test process is an observer too: on a UML guest's single vCPU its Python work must not
+    # delay the program under test (which Process starts at the original nice value). Only
+    # where vcan-run runs the tests (not for the runner's self-test on the host).
+    if os.environ.get("AGW_VCAN_INSIDE") == "1":
+        h.lower_priority()
 
 
 @pytest.fixture

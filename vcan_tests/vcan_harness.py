@@ -10,6 +10,9 @@ Contract (what the tests may rely on):
     .errors, the collector keeps running.
   * Candump runs the real `candump -L` in the background; frames() parses its log.
   * Process starts a program with stdout/stderr in the test's log dir and always reaps it.
+  * Observers (the test process itself once conftest lowered it, the FrameCollector thread,
+    candump) run at nice 19 ($AGW_VCAN_OBSERVER_NICE) so that they do not delay the program
+    under test on the guest's single vCPU; Process children go back to the original nice.
   * log_dir_for(name) is a fresh directory under the build dir for one test's logs.
 Only the standard library and Debian's python3-can are used (run with /usr/bin/python3).
 """
@@ -44,6 +47,35 @@ class FrameTimeout(AssertionError):
 
 # --------------------------------------------------------------------------------------------
 # Environment
+
+
+# Nice value of the test's own observers (the FrameCollector thread, candump): in a UML guest
+# they share one vCPU with the program under test, and at equal priority a busy observer delays
+# its timer wake-ups by tens of ms (vcan_tests/DESIGN.md). 19 = lowest; "" = leave unchanged.
+OBSERVER_NICE = os.environ.get("AGW_VCAN_OBSERVER_NICE", "19")
+
+
+BASE_NICE = os.getpriority(os.PRIO_PROCESS, 0)  # the test process's nice value at start
+
+
+def restore_priority() -> None:
+    """In a child before exec: back to the test's original nice value (lowering a nice value
+    needs CAP_SYS_NICE — guest root in UML has it; elsewhere the child keeps the observers'
+    value, which is then everybody's)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, BASE_NICE)
+    except OSError:
+        pass
+
+
+def lower_priority(tid: int = 0) -> None:
+    """Set the observer nice value on a thread (native id) or the calling process (0); raising
+    a nice value needs no privilege. Ignored when AGW_VCAN_OBSERVER_NICE is empty."""
+    if OBSERVER_NICE.strip():
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, int(OBSERVER_NICE))
+        except OSError:
+            pass
 
 
 def vcan_mode() -> str:
@@ -105,9 +137,25 @@ def wait_until(cond: Callable[[], bool], timeout: float, what: str, interval: fl
         time.sleep(interval)
 
 
+# (start, end, program) in time.time() of every short command run() ran and of every Process
+# start (fork + exec, until Popen returned): in a UML guest an exec is 20–80 ms of
+# non-preemptible kernel time that stalls every other process, so timing checks can tell the
+# test's own execs from the program under test (see exec_windows_overlapping()).
+EXEC_LOG: list[tuple[float, float, str]] = []
+
+
+def exec_windows_overlapping(start: float, end: float, slack: float = 0.005) -> list[tuple[float, float, str]]:
+    """The EXEC_LOG entries overlapping [start, end] (each widened by `slack` after its end)."""
+    return [e for e in EXEC_LOG if e[0] < end and e[1] + slack > start]
+
+
 def run(argv: Sequence[str], timeout: float = 10.0, check: bool = True) -> subprocess.CompletedProcess:
     """Run a short command (ip, tc, cansend ...), capture its output, fail with it if check."""
-    p = subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout)
+    t0 = time.time()
+    try:
+        p = subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout)
+    finally:
+        EXEC_LOG.append((t0, time.time(), Path(argv[0]).name))
     if check and p.returncode != 0:
         raise AssertionError(f"{' '.join(argv)} exited {p.returncode}: {p.stderr.strip()}")
     return p
@@ -199,6 +247,7 @@ class FrameCollector:
         self._thread.start()
 
     def _run(self) -> None:
+        lower_priority(threading.get_native_id())
         while not self._stop.is_set():
             try:
                 msg = self.bus.recv(timeout=0.05)
@@ -269,7 +318,8 @@ class Process:
     """A program under test, output in <log_dir>/<name>.out and .err; always reaped on exit."""
 
     def __init__(self, argv: Sequence[str], log_dir: Path, name: str | None = None,
-                 env: dict[str, str] | None = None, cwd: Path | None = None):
+                 env: dict[str, str] | None = None, cwd: Path | None = None,
+                 observer: bool = False):
         self.argv = [str(a) for a in argv]
         self.name = name or Path(self.argv[0]).name
         self.log_dir = Path(log_dir)
@@ -278,10 +328,14 @@ class Process:
         full_env = dict(os.environ)
         if env:
             full_env.update(env)
+        t0 = time.time()
         with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
             self.popen = subprocess.Popen(self.argv, stdout=out, stderr=err,
-                                          stdin=subprocess.DEVNULL, env=full_env, cwd=cwd)
+                                          stdin=subprocess.DEVNULL, env=full_env, cwd=cwd,
+                                          preexec_fn=lower_priority if observer
+                                          else restore_priority)
         self.started = time.monotonic()
+        EXEC_LOG.append((t0, time.time(), self.name))
 
     @property
     def pid(self) -> int:
@@ -329,7 +383,8 @@ class Candump(Process):
     def __init__(self, log_dir: Path, iface: str = "vcan0", extra: Iterable[str] = (),
                  name: str | None = None):
         before = can_receivers(iface)
-        super().__init__(["candump", "-L", *extra, iface], log_dir, name=name or f"candump-{iface}")
+        super().__init__(["candump", "-L", *extra, iface], log_dir, name=name or f"candump-{iface}",
+                         observer=True)
         wait_until(lambda: can_receivers(iface) > before or not self.alive(), 5.0,
                    f"candump to bind to {iface}")
         if not self.alive():
@@ -373,8 +428,9 @@ def period_stats(timestamps: Sequence[float], nominal: float) -> PeriodStats:
 
 
 __all__ = [
-    "Candump", "Frame", "FrameCollector", "FrameTimeout", "PeriodStats", "Process",
-    "VcanUnavailable", "can_receivers", "cansend", "frame_from_message", "parse_candump_line",
+    "Candump", "EXEC_LOG", "Frame", "FrameCollector", "FrameTimeout", "PeriodStats", "Process",
+    "VcanUnavailable", "can_receivers", "cansend", "exec_windows_overlapping", "frame_from_message",
+    "parse_candump_line",
     "parse_candump_log", "period_stats", "require_vcan", "run", "log_dir_for", "vcan_mode",
     "wait_until",
 ]

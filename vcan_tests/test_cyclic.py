@@ -1,0 +1,133 @@
+"""Issue 5, items 1 and 6: the cyclic frames of the real angle-gateway on vcan0 (period, gaps,
+AliveCounter, Crc — all computed here, independently of the project's code), and a `candump -L`
+log of the run decoding to the same values with `dbc-tool decode --json` and with canmatrix.
+
+One gateway run (sim source, seed/key on): python-can and candump -L receive for 10 s; a few
+commands in the middle put CalCommand/CalResponse frames (Intel and Motorola signals, floats)
+into the log. Run through scripts/vcan-run (CTest: vcan_e2e_cyclic)."""
+
+import json
+import math
+import subprocess
+import time
+
+import pytest
+
+import gateway_harness as g
+import vcan_harness as h
+
+RUN_S = 10.0  # the issue's window: "no gaps over 3 periods in 10 s"
+import os
+EXTRA = {"process": {"sched_priority": 50}} if os.environ.get("E2E_FIFO") else {}
+
+
+@pytest.fixture(scope="module")
+def run():
+    h.require_vcan("vcan0")
+    log = h.log_dir_for("test_cyclic")
+    db = g.dbc()
+    with h.Candump(log, "vcan0") as dump, h.FrameCollector("vcan0") as rx:
+        with g.Gateway(log, settings={"sim": {"scenario": "demo"}, **EXTRA}) as gw:
+            first = gw.wait_first_frame(rx)
+            start = rx.mark() - 1
+            client = g.CalClient(rx, gw.secret)
+            time.sleep(RUN_S / 2)
+            responses = [client.command("READ_PARAMETER", ParameterIndex="STORE_GENERATION"),
+                         client.command("READ_PARAMETER", ParameterIndex="AMPLITUDE_SIN_MV"),
+                         client.command("REQUEST_SEED")]
+            # Frame stamps and time.time() are the same guest clock: sleep, do not poll (the
+            # observers share the guest's one vCPU with the gateway).
+            time.sleep(max(0.0, first.timestamp + RUN_S + 0.5 - time.time()))
+            rc, stop_s = gw.stop()
+            records = gw.records()
+            gw_log = gw.log()
+        time.sleep(0.2)
+        frames = dump.stop_and_parse()
+        msgs = rx.messages(None, start)
+    assert rc == 0, f"angle-gateway exited {rc} after SIGTERM:\n{gw_log}"
+    g.report(log, f"host load at start: {g.host_load()}")
+    return dict(log=log, db=db, msgs=msgs, first=first, responses=responses, records=records,
+                candump=frames, candump_path=dump.stdout_path, gw_log=gw_log)
+
+
+def window(run, name):
+    """Frames of one message in the 10 s after the first AngleData frame."""
+    db = run["db"]
+    t0 = run["first"].timestamp
+    return [m for m in run["msgs"]
+            if m.arbitration_id == db.id(name) and t0 <= m.timestamp <= t0 + RUN_S]
+
+
+def test_crc_function_matches_the_standard_check_value():
+    # The reference implementation must be right before it judges the gateway's frames:
+    # CRC-8 SAE J1850 check value ("123456789") is 0x4B; AUTOSAR's second check vector too.
+    assert g.crc8_sae_j1850(b"123456789") == 0x4B
+    assert g.crc8_sae_j1850(bytes([0x00, 0x00, 0x00, 0x00])) == 0x59
+    assert g.crc8_sae_j1850(bytes([0xF2, 0x01, 0x83])) == 0x37
+
+
+@pytest.mark.parametrize("name", ["AngleData", "Diagnostics"])
+def test_cycle_time_and_gaps(run, name):
+    db = run["db"]
+    period = db.cycle_s(name)  # GenMsgCycleTime from the DBC (10 / 100 ms)
+    ts = [m.timestamp for m in window(run, name)]
+    stats = h.period_stats(ts, period)
+    long_gaps = [(a - run["first"].timestamp, d) for a, d in g.gaps(ts) if d > 3 * period]
+    g.report(run["log"], f"{name}: {stats.describe(period)}; gaps > 3 periods: "
+             + (", ".join(f"{d * 1e3:.1f} ms at +{a:.2f} s" for a, d in long_gaps) or "none"))
+    if name == "AngleData":
+        # The gateway's own view (send times from its timing record): tells a late sender from
+        # a late receiver when a gap shows up.
+        sent = [r.send_real_ns / 1e9 for r in run["records"] if r.result == 0
+                and run["first"].timestamp - 0.01 <= r.send_real_ns / 1e9 <= run["first"].timestamp + RUN_S]
+        s = h.period_stats(sent, period)
+        g.report(run["log"], f"{name} send times (gateway's record): {s.describe(period)}")
+    # Frames expected in 10 s: the window must be filled, not just regular where it has frames.
+    assert stats.count >= 0.9 * RUN_S / period - 1, f"{name}: only {stats.count + 1} frames in {RUN_S} s"
+    # Issue: mean period within ±10 % of the DBC cycle time ...
+    assert abs(stats.mean - period) <= 0.10 * period, f"{name}: {stats.describe(period)}"
+    # ... and no gap over 3 periods in 10 s.
+    assert not long_gaps, (f"{name}: {len(long_gaps)} gaps over 3 periods ({3 * period * 1e3:g} ms): "
+                           + ", ".join(f"{d * 1e3:.1f} ms at +{a:.2f} s" for a, d in long_gaps))
+
+
+@pytest.mark.parametrize("name", ["AngleData", "Diagnostics"])
+def test_alive_counter_increments_and_wraps_after_14(run, name):
+    db = run["db"]
+    msgs = [m for m in run["msgs"] if m.arbitration_id == db.id(name)]
+    counters = [db.decode(m.arbitration_id, m.data)["AliveCounter"] for m in msgs]
+    assert len(counters) > 30
+    assert set(counters) == set(range(15)), f"{name}: counter values {sorted(set(counters))}"
+    bad = [(i, a, b) for i, (a, b) in enumerate(zip(counters, counters[1:])) if b != (a + 1) % 15]
+    assert not bad, f"{name}: AliveCounter jumps (index, from, to): {bad[:10]}"
+
+
+@pytest.mark.parametrize("name", ["AngleData", "Diagnostics"])
+def test_crc_valid_in_every_frame(run, name):
+    db = run["db"]
+    data_id = db.data_id(name)  # E2EDataId from the DBC
+    msgs = [m for m in run["msgs"] if m.arbitration_id == db.id(name)]
+    assert len(msgs) > 30 and all(len(m.data) == 8 for m in msgs)
+    bad = [bytes(m.data).hex() for m in msgs if m.data[0] != g.e2e_crc(data_id, bytes(m.data))]
+    assert not bad, f"{name}: {len(bad)} of {len(msgs)} frames with a wrong Crc, e.g. {bad[:3]}"
+    # The check can fail: the same frames with the other message's data id are all wrong.
+    other = db.data_id("Diagnostics" if name == "AngleData" else "AngleData")
+    assert all(m.data[0] != g.e2e_crc(other, bytes(m.data)) for m in msgs[:20])
+
+
+def test_commands_were_answered(run):
+    # Sanity of the command traffic that item 6 decodes (one response each, as asked).
+    r = run["responses"]
+    assert [x.result for x in r] == ["ACK"] * 3, r
+    assert r[0].named["ParameterIndex"] == "STORE_GENERATION" and r[0]["ParameterValue"] == 0.0
+    assert r[1]["ParameterValue"] > 0  # default amplitude (mV)
+    assert r[2]["Seed"] != 0 and r[2].security_state == "LOCKED"
+
+
+def test_candump_log_decodes_the_same_with_dbc_tool_and_canmatrix(run):
+    summary = g.compare_candump_decoders(run["candump_path"])
+    g.report(run["log"], f"candump -L log: {summary}")
+    assert summary["frames"] == len(run["candump"])
+    assert summary["by_name"].get("AngleData", 0) >= 900
+    assert summary["by_name"].get("Diagnostics", 0) >= 90
+    assert summary["by_name"].get("CalCommand", 0) == 3 and summary["by_name"].get("CalResponse", 0) == 3

@@ -1,0 +1,216 @@
+"""Issue 5, item 4: refusals over CAN. Every command while locked (guarded ones → NACK_LOCKED,
+the others answered as documented in gateway/commands/DESIGN.md), a wrong key and the lockout
+(three wrong keys → NACK_LOCKED_OUT for 10 s, even with the right key), malformed frames (every
+wrong DLC, unknown commands, bad arguments) → the documented NACK, each exactly once and with
+nothing changed — and the AngleData stream never stops meanwhile.
+
+One gateway (sim source, seed/key on) for the whole module; frames are sent with can-utils'
+cansend and with python-can. Run through scripts/vcan-run (CTest: vcan_e2e_refusals)."""
+
+import time
+
+import pytest
+
+import gateway_harness as g
+import vcan_harness as h
+
+# Guarded commands (gateway/commands/DESIGN.md): refused with NACK_LOCKED until unlocked.
+GUARDED = [
+    dict(Command="START_CALIBRATION", Method="ELLIPSE", Revolutions=1, HarmonicOrders=0),
+    dict(Command="START_CALIBRATION", Method="HARMONIC_CONSTANT_SPEED", Revolutions=2, HarmonicOrders=0),
+    dict(Command="START_CALIBRATION", Method="MULTIPOINT", Revolutions=0, HarmonicOrders=0),
+    dict(Command="ADD_POINT", ReferenceAngle=10.0),
+    dict(Command="FINISH"),
+    dict(Command="SAVE"),
+    dict(Command="LOAD"),
+    dict(Command="RESET_DEFAULTS"),
+    dict(Command="SET_ZERO", ZeroAngle=0.0),
+    dict(Command="SET_DIRECTION", Direction="CW"),
+]
+LOCKOUT_S = 10.0  # kLockoutDuration (issue 4: "three wrong keys lock out for 10 s")
+
+
+@pytest.fixture(scope="module")
+def gw():
+    h.require_vcan("vcan0")
+    log = h.log_dir_for("test_refusals")
+    with h.Candump(log, "vcan0") as dump, h.FrameCollector("vcan0") as rx:
+        with g.Gateway(log, settings={"sim": {"scenario": "demo"}}) as gateway:
+            first = gateway.wait_first_frame(rx)
+            client = g.CalClient(rx, gateway.secret)
+            yield dict(log=log, rx=rx, client=client, gw=gateway, first=first, dump=dump)
+            rc, _ = gateway.stop()
+            assert rc == 0, gateway.log()
+
+
+def one_response(gw, frame_hex: str | None = None, expect_code: int | None = None,
+                 settle: float = 0.3, use_cansend: bool = False, **command) -> g.Response:
+    """Send one CalCommand (raw hex with python-can or can-utils' cansend, or a named command
+    encoded by canmatrix) and return its response after checking that exactly one CalResponse
+    answered it. (cansend is one exec per frame — 20–80 ms of a UML guest's non-preemptible
+    kernel time — so it is used for a few frames only.)"""
+    c: g.CalClient = gw["client"]
+    mark = gw["rx"].mark()
+    if frame_hex is not None:
+        data = bytes.fromhex(frame_hex)
+        r = c.send_data(data, expect_code, with_cansend=use_cansend)
+    else:
+        args = dict(command)
+        r = c.command(args.pop("Command"), **args)
+    time.sleep(settle)
+    code = r.command
+    answers = c.responses(mark, unasked=None if code in g.UNASKED else False)
+    assert len(answers) == 1, f"{frame_hex or command}: {len(answers)} responses: {answers}"
+    return r
+
+
+def state(gw) -> g.Response:
+    """A READ_PARAMETER (never guarded) to see CalState / SecurityState / generation."""
+    return gw["client"].command("READ_PARAMETER", ParameterIndex="STORE_GENERATION")
+
+
+def test_every_guarded_command_is_refused_while_locked(gw):
+    before = state(gw)
+    assert (before.cal_state, before.security_state) == ("IDLE", "LOCKED"), before
+    for cmd in GUARDED:
+        r = one_response(gw, **cmd)
+        assert (r.result, r.security_state, r.cal_state) == ("NACK_LOCKED", "LOCKED", "IDLE"), (cmd, r)
+    after = state(gw)
+    assert (after.cal_state, after["ParameterValue"]) == ("IDLE", before["ParameterValue"])
+
+
+def test_unguarded_commands_while_locked(gw):
+    assert one_response(gw, Command="ABORT").result == "ACK"  # returns to nothing: allowed
+    r = one_response(gw, Command="READ_PARAMETER", ParameterIndex="CAL_VALID")
+    assert (r.result, r["ParameterValue"]) == ("ACK", 0.0), r
+    # SEND_KEY without a seed: nothing to answer — NACK_WRONG_STATE, not counted as a try.
+    r = one_response(gw, Command="SEND_KEY", Key=0x12345678)
+    assert (r.result, r.security_state) == ("NACK_WRONG_STATE", "LOCKED"), r
+    r = one_response(gw, Command="REQUEST_SEED")
+    assert r.result == "ACK" and r["Seed"] != 0 and r.security_state == "LOCKED", r
+    r2 = one_response(gw, Command="REQUEST_SEED")
+    assert r2["Seed"] != r["Seed"], "the same seed twice"
+
+
+def test_wrong_keys_lock_out_for_ten_seconds(gw):
+    c: g.CalClient = gw["client"]
+    for attempt in range(1, 4):
+        seed = one_response(gw, Command="REQUEST_SEED")
+        assert seed.result == "ACK", (attempt, seed)
+        wrong = c.key_for(int(seed["Seed"])) ^ 0x00000001  # the right key with one bit flipped
+        r = one_response(gw, Command="SEND_KEY", Key=wrong, settle=0.0)
+        expected_state = "LOCKED_OUT" if attempt == 3 else "LOCKED"
+        assert (r.result, r.security_state) == ("NACK_WRONG_KEY", expected_state), (attempt, r)
+    locked_out_at = r.msg.timestamp
+    # Locked out: REQUEST_SEED and SEND_KEY (even the right key for the last seed) are refused.
+    r = one_response(gw, Command="SEND_KEY", Key=c.key_for(int(seed["Seed"])), settle=0.0)
+    assert (r.result, r.security_state) == ("NACK_LOCKED_OUT", "LOCKED_OUT"), r
+    assert one_response(gw, Command="START_CALIBRATION", Method="ELLIPSE", Revolutions=1,
+                        HarmonicOrders=0, settle=0.0).result in ("NACK_LOCKED", "NACK_LOCKED_OUT")
+    # Probe with REQUEST_SEED until it is granted again: every refusal is NACK_LOCKED_OUT.
+    probes = []
+    while True:
+        r = one_response(gw, Command="REQUEST_SEED", settle=0.0)
+        probes.append((round(r.msg.timestamp - locked_out_at, 3), r.result))
+        if r.result == "ACK":
+            break
+        assert r.result == "NACK_LOCKED_OUT", probes
+        assert r.msg.timestamp - locked_out_at < LOCKOUT_S + 5, f"still locked out: {probes[-3:]}"
+        time.sleep(0.5 if r.msg.timestamp - locked_out_at < LOCKOUT_S - 1 else 0.05)
+    lockout = r.msg.timestamp - locked_out_at
+    g.report(gw["log"], f"lockout lasted {lockout:.3f} s (probes: {len(probes)})")
+    # 10 s measured on the response stamps (same guest clock): ≥ 10 s, and over within 0.5 s
+    # (probe spacing 50 ms, command round trip in the guest a few ms, loop jitter).
+    assert LOCKOUT_S - 0.05 <= lockout <= LOCKOUT_S + 0.5, probes[-3:]
+    # After the lockout: the right key unlocks, and a guarded command is accepted.
+    r = one_response(gw, Command="SEND_KEY", Key=c.key_for(int(r["Seed"])))
+    assert (r.result, r.security_state) == ("ACK", "UNLOCKED"), r
+    r = one_response(gw, Command="SET_DIRECTION", Direction="CCW")  # no change: ACK
+    assert r.result == "ACK", r
+
+
+# Malformed frames, sent unlocked (so that a frame that slipped through would act), as hex for
+# cansend: (frame, echoed command, documented NACK).
+WRONG_LENGTH = [("", 0)] + [(("0A0B000000000000")[: 2 * n], 0x0A) for n in range(1, 8)] + [
+    ("01000100", 0x01), ("05", 0x05), ("070000000000", 0x07)]
+UNKNOWN = [f"{code:02X}00000000000000" for code in (0, 13, 14, 100, 200, 239, 240, 241, 255)]
+BAD_ARGUMENT = [
+    ("01030100000000" + "00", 0x01, "START_CALIBRATION Method 3 (no such method)"),
+    ("01000000000000" + "00", 0x01, "START_CALIBRATION Revolutions 0"),
+    ("01006500000000" + "00", 0x01, "START_CALIBRATION Revolutions 101"),
+    ("01010000000000" + "00", 0x01, "HARMONIC_CONSTANT_SPEED Revolutions 0"),
+    ("03A08C0000000000", 0x03, "ADD_POINT ReferenceAngle 360.00 (max 359.99)"),
+    ("03FFFF0000000000", 0x03, "ADD_POINT ReferenceAngle 655.35"),
+    ("08A08C0000000000", 0x08, "SET_ZERO ZeroAngle 360.00"),
+    ("0902000000000000", 0x09, "SET_DIRECTION 2"),
+    ("09FF000000000000", 0x09, "SET_DIRECTION 255"),
+    ("0A0C000000000000", 0x0A, "READ_PARAMETER 12 (no such parameter)"),
+    ("0A1F000000000000", 0x0A, "READ_PARAMETER 31"),
+    ("0A50000000000000", 0x0A, "READ_PARAMETER 80"),
+    ("0AFF000000000000", 0x0A, "READ_PARAMETER 255"),
+]
+
+
+def ensure_unlocked(gw):
+    r = state(gw)
+    if r.security_state != "UNLOCKED":
+        gw["client"].unlock()
+
+
+def test_wrong_length_frames_get_nack_bad_length(gw):
+    ensure_unlocked(gw)
+    before = state(gw)
+    for k, (frame, code) in enumerate(WRONG_LENGTH):
+        r = one_response(gw, frame, code, use_cansend=k % 4 == 0)
+        assert (r.command, r.result) == (code, "NACK_BAD_LENGTH"), (frame, r)
+    after = state(gw)
+    assert (after.cal_state, after["ParameterValue"]) == (before.cal_state, before["ParameterValue"])
+
+
+def test_unknown_commands_get_nack_unknown_command(gw):
+    ensure_unlocked(gw)
+    for k, frame in enumerate(UNKNOWN):
+        code = int(frame[:2], 16)
+        r = one_response(gw, frame, code, use_cansend=k == 0)
+        assert (r.command, r.result) == (code, "NACK_UNKNOWN_COMMAND"), (frame, r)
+
+
+def test_bad_arguments_get_nack_bad_argument_and_change_nothing(gw):
+    ensure_unlocked(gw)
+    before = state(gw)
+    for k, (frame, code, what) in enumerate(BAD_ARGUMENT):
+        r = one_response(gw, frame, code, use_cansend=k == 0)
+        assert (r.command, r.result) == (code, "NACK_BAD_ARGUMENT"), (what, r)
+    after = state(gw)
+    assert (after.cal_state, after.security_state, after["ParameterValue"]) == (
+        "IDLE", "UNLOCKED", before["ParameterValue"]), after
+    assert gw["client"].read_parameter("DIRECTION") == 0.0  # SET_DIRECTION 2/255 did nothing
+
+
+def test_frames_that_are_not_commands_get_no_response(gw):
+    rx, c = gw["rx"], gw["client"]
+    mark = rx.mark()
+    for frame in ("6F0#R", "000006F0#0A0B000000000000", "6F1#0A0B000000000000"):
+        h.cansend("vcan0", frame)  # remote frame, extended id 0x6F0, another id
+    time.sleep(0.5)
+    assert c.responses(mark) == [], c.responses(mark)
+    assert state(gw).result == "ACK"  # still answering
+
+
+def test_angle_stream_never_stopped(gw):
+    # Over the whole module (≈ 20 s of commands, refusals and a 10 s lockout): AngleData kept its
+    # cycle — the same criterion as the cyclic test: no gap over 3 periods, ≥ 90 % of the frames.
+    db = g.dbc()
+    period = db.cycle_s("AngleData")
+    ts = [m.timestamp for m in gw["rx"].messages(lambda m: m.arbitration_id == db.id("AngleData"))
+          if m.timestamp >= gw["first"].timestamp]
+    span = ts[-1] - ts[0]
+    own, during_exec = g.long_gaps(ts, 3 * period)
+    fmt = lambda gs: [(round(a - ts[0], 2), round(d * 1e3, 1), *e) for a, d, e in gs] or "none"
+    stats = h.period_stats(ts, period)
+    g.report(gw["log"], f"AngleData over {span:.1f} s of refusals: {stats.describe(period)}; gaps "
+             f"> 3 periods (s, ms): {fmt(own)}; during the test's own cansend execs (not judged):"
+             f" {fmt(during_exec)}; host load {g.host_load()}")
+    assert span > 15
+    assert len(ts) >= 0.9 * span / period
+    assert not own, f"AngleData gaps over 3 periods (s after start, ms): {fmt(own)}"
