@@ -28,11 +28,11 @@ std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::str
     what = fmt::format("{}: {}", tmp, ec.message());
     return ec;
   }
-  fmt::print(f, "sequence,alive,result,sample_mono_ns,send_mono_ns,send_real_ns\n");
+  fmt::print(f, "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns\n");
   for (std::size_t i = 0; i < size(); ++i) {
     const FrameTiming& t = at(i);
-    fmt::print(f, "{},{},{},{},{},{}\n", t.sequence, t.alive, t.result, t.sample_mono_ns,
-               t.send_mono_ns, t.send_real_ns);
+    fmt::print(f, "{},{},{},{},{},{},{}\n", t.sequence, t.alive, t.result, t.sample_t_s,
+               t.sample_mono_ns, t.send_mono_ns, t.send_real_ns);
   }
   const bool write_failed = std::ferror(f) != 0;
   const int saved = errno;

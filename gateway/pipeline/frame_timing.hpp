@@ -1,5 +1,6 @@
 // gateway/pipeline/frame_timing.hpp — for the latency benchmark: one record per AngleData frame
-// (its sequence number, alive counter, the CLOCK_MONOTONIC time of the sample it carries, and
+// (its sequence number, alive counter, the sample it carries — its t_s on the source's own time
+// base, e.g. the simulator's, and its CLOCK_MONOTONIC time — and
 // the CLOCK_MONOTONIC / CLOCK_REALTIME times just before send()), kept in a ring allocated at
 // start-up (its pages are touched only as records arrive) and written to a CSV file at exit.
 // record() does no allocation and no I/O.
@@ -23,6 +24,7 @@ struct FrameTiming {
   std::uint8_t alive = 0;           ///< AliveCounter of the frame
   std::uint8_t result = 0;          ///< can::SendResult of the send (0 = sent)
   std::int64_t sample_mono_ns = 0;  ///< 0 when the frame carried no sample (stale)
+  double sample_t_s = 0.0;          ///< Sample::t_s of that sample (source time base)
   std::int64_t send_mono_ns = 0;
   std::int64_t send_real_ns = 0;
 };
@@ -44,8 +46,8 @@ class FrameTimingRecorder {
   /// i-th kept record, oldest first.
   [[nodiscard]] const FrameTiming& at(std::size_t i) const noexcept;
 
-  /// Writes "sequence,alive,result,sample_mono_ns,send_mono_ns,send_real_ns" rows, oldest
-  /// first (through a temporary file and rename). `what` describes a failure.
+  /// Writes "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns" rows,
+  /// oldest first (through a temporary file and rename). `what` describes a failure.
   std::error_code write_csv(const std::string& path, std::string& what) const;
 
  private:

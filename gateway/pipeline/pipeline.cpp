@@ -46,6 +46,7 @@ void Pipeline::process(const calib::Sample& s) noexcept {
   diag_flags_ |= last_.flags;
   if (!last_.valid) ++counters_.invalid_samples;
   last_sample_mono_ns_ = source_->sample_time_ns(s);
+  last_sample_t_s_ = s.t_s;
   ++counters_.samples;
 }
 
@@ -133,6 +134,7 @@ void Pipeline::send_angle_data(std::int64_t now_ns) noexcept {
     t.sequence = counters_.angle_frames;
     t.alive = alive;
     t.sample_mono_ns = have_output_ && !stale_ ? last_sample_mono_ns_ : 0;
+    t.sample_t_s = have_output_ && !stale_ ? last_sample_t_s_ : 0.0;
     t.send_mono_ns = clock_ns(CLOCK_MONOTONIC);
     t.send_real_ns = clock_ns(CLOCK_REALTIME);
   }

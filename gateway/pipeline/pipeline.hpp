@@ -105,6 +105,7 @@ class Pipeline {
   calib::AngleOutput last_{};
   bool have_output_ = false;
   std::int64_t last_sample_mono_ns_ = 0;
+  double last_sample_t_s_ = 0.0;
   bool started_ = false;
   bool ended_ = false;
   std::int64_t last_arrival_ns_ = 0;

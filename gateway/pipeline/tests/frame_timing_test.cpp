@@ -19,6 +19,7 @@ FrameTiming record(std::uint64_t seq) {
   t.alive = static_cast<std::uint8_t>(seq % 15);
   t.result = seq == 3 ? 1 : 0;
   t.sample_mono_ns = 1'000'000 * static_cast<std::int64_t>(seq);
+  t.sample_t_s = 0.25 * static_cast<double>(seq);
   t.send_mono_ns = t.sample_mono_ns + 250'000;
   t.send_real_ns = 1'700'000'000'000'000'000 + t.send_mono_ns;
   return t;
@@ -49,8 +50,8 @@ TEST(FrameTiming, CsvReadsBack) {
   for (std::string l; std::getline(in, l);)
     lines.push_back(l);
   ASSERT_EQ(lines.size(), 5u);
-  EXPECT_EQ(lines[0], "sequence,alive,result,sample_mono_ns,send_mono_ns,send_real_ns");
-  EXPECT_EQ(lines[4], "3,3,1,3000000,3250000,1700000000003250000");
+  EXPECT_EQ(lines[0], "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns");
+  EXPECT_EQ(lines[4], "3,3,1,0.75,3000000,3250000,1700000000003250000");
   EXPECT_FALSE(std::filesystem::exists(path.string() + ".tmp"));
   std::filesystem::remove(path);
 }
