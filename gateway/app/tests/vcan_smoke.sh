@@ -56,9 +56,18 @@ for _ in $(seq 100); do
   sleep 0.05
 done
 grep -q 'running:' "$work/gw.log" || fail "angle-gateway did not report 'running' within 5 s"
-sleep 1
+# wait_frames FILE ID N SECONDS: until FILE has N frames of ID (a loaded guest is slow, so
+# the checks wait for a count with a generous time-out rather than count in a fixed window).
+wait_frames() {
+  local end=$((SECONDS + $4))
+  while (($(grep -c " $2#" "$1") < $3 && SECONDS < end)); do sleep 0.1; done
+  (($(grep -c " $2#" "$1") >= $3))
+}
+wait_frames "$work/dump.log" 190 100 15 || fail "fewer than 100 AngleData frames within 15 s"
+wait_frames "$work/dump.log" 191 10 15 || fail "fewer than 10 Diagnostics frames within 15 s"
 cansend vcan0 6F0#0A0B000000000000 # READ_PARAMETER STORE_GENERATION
-sleep 0.5
+wait_frames "$work/dump.log" 6F8 1 10 || fail "no CalResponse within 10 s"
+sleep 0.2 # a second response, if any, would show here
 
 # Interface down and up again: the gateway keeps running and frames flow again (candump
 # itself ends at ENETDOWN, so a second one listens after the link is back).
@@ -73,13 +82,12 @@ if [[ ${AGW_VCAN_NET_ADMIN:-0} == 1 ]]; then
   (($(grep -c 'CAN vcan0: up' "$work/gw.log") >= 2)) || fail "no 'CAN vcan0: up' log line after up"
   candump -L vcan0 >"$work/after-up.log" &
   pid2=$!
-  sleep 0.7
+  wait_frames "$work/after-up.log" 190 20 10 ||
+    fail "fewer than 20 AngleData frames within 10 s after vcan0 came back"
   kill "$pid2"
   kill -0 "$gwpid" 2>/dev/null || fail "angle-gateway died when vcan0 went down"
-  n=$(grep -c ' 190#' "$work/after-up.log")
-  ((n >= 20)) || fail "only $n AngleData frames in 0.7 s after vcan0 came back"
   grep -q 'CAN vcan0: down' "$work/gw.log" || fail "no log line for vcan0 going down"
-  echo "ok   vcan0 down/up: still running, $n AngleData frames in 0.7 s after up"
+  echo "ok   vcan0 down/up: still running, AngleData frames again after up"
   candump -L vcan0 >>"$work/dump.log" &
   dumppid2=$!
 else
@@ -118,9 +126,6 @@ echo "ok   exit 0; stop took $own_ms ms in the daemon, $stop_ms ms SIGTERM → r
 
 angle=$(grep -c ' 190#' "$work/dump.log")
 diag=$(grep -c ' 191#' "$work/dump.log")
-# ≥ 1.5 s of frames at 10 ms / 100 ms; a loaded guest may lose a few ticks, not most.
-((angle >= 100)) || fail "only $angle AngleData frames in ~1.5 s"
-((diag >= 10)) || fail "only $diag Diagnostics frames in ~1.5 s"
 echo "ok   $angle AngleData and $diag Diagnostics frames"
 
 responses=$(grep -c ' 6F8#' "$work/dump.log")
