@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # Smoke test of angle-gateway on vcan0 (run through scripts/vcan-run): it starts with the sim
-# source and seed/key security, sends AngleData and Diagnostics at about their cycle times
-# (decoded with dbc-tool), answers READ_PARAMETER with exactly one CalResponse, and exits 0
+# source and seed/key security, sends AngleData and Diagnostics (decoded with dbc-tool), answers READ_PARAMETER with exactly one CalResponse, and exits 0
 # within 100 ms of SIGTERM. The thorough end-to-end suite is vcan_tests/.
 # Usage: vcan_smoke.sh ANGLE_GATEWAY DBC_TOOL REPO
 set -uo pipefail
@@ -63,8 +62,10 @@ wait_frames() {
   while (($(grep -c " $2#" "$1") < $3 && SECONDS < end)); do sleep 0.1; done
   (($(grep -c " $2#" "$1") >= $3))
 }
-wait_frames "$work/dump.log" 190 100 15 || fail "fewer than 100 AngleData frames within 15 s"
-wait_frames "$work/dump.log" 191 10 15 || fail "fewer than 10 Diagnostics frames within 15 s"
+# Counts only, no timing: cycle-time accuracy is vcan_tests/' job (with tolerances for loaded
+# guests, where ticks can come 100 ms apart).
+wait_frames "$work/dump.log" 190 30 30 || fail "fewer than 30 AngleData frames within 30 s"
+wait_frames "$work/dump.log" 191 3 30 || fail "fewer than 3 Diagnostics frames within 30 s"
 cansend vcan0 6F0#0A0B000000000000 # READ_PARAMETER STORE_GENERATION
 wait_frames "$work/dump.log" 6F8 1 10 || fail "no CalResponse within 10 s"
 sleep 0.2 # a second response, if any, would show here
@@ -82,8 +83,8 @@ if [[ ${AGW_VCAN_NET_ADMIN:-0} == 1 ]]; then
   (($(grep -c 'CAN vcan0: up' "$work/gw.log") >= 2)) || fail "no 'CAN vcan0: up' log line after up"
   candump -L vcan0 >"$work/after-up.log" &
   pid2=$!
-  wait_frames "$work/after-up.log" 190 20 10 ||
-    fail "fewer than 20 AngleData frames within 10 s after vcan0 came back"
+  wait_frames "$work/after-up.log" 190 10 30 ||
+    fail "fewer than 10 AngleData frames within 30 s after vcan0 came back"
   kill "$pid2"
   kill -0 "$gwpid" 2>/dev/null || fail "angle-gateway died when vcan0 went down"
   grep -q 'CAN vcan0: down' "$work/gw.log" || fail "no log line for vcan0 going down"
