@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Smoke test of angle-gateway on vcan0 (run through scripts/vcan-run): it starts with the sim
-# source and seed/key security, sends AngleData and Diagnostics (decoded with dbc-tool), answers READ_PARAMETER with exactly one CalResponse, and exits 0
-# within 100 ms of SIGTERM. The thorough end-to-end suite is vcan_tests/.
+# source and seed/key security, sends AngleData and Diagnostics (decoded with dbc-tool),
+# answers READ_PARAMETER with exactly one CalResponse, survives vcan0 down/up, and stops within
+# 100 ms of SIGTERM with exit 0. The thorough end-to-end suite is vcan_tests/.
 # Usage: vcan_smoke.sh ANGLE_GATEWAY DBC_TOOL REPO
 set -uo pipefail
 gw=$1
