@@ -44,6 +44,17 @@ target_compile_options(agw_warnings INTERFACE
   $<$<BOOL:${AGW_WERROR}>:-Werror>)
 target_include_directories(agw_warnings INTERFACE ${PROJECT_SOURCE_DIR})
 
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # Clang is used for the libFuzzer build only (scripts/fuzz). libstdc++ 12's <expected> is gated
+  # on __cpp_concepts >= 202002L (P0848, conditionally trivial special members), which clang 16
+  # implements but does not advertise yet; clang < 16 lacks the feature.
+  if(CMAKE_CXX_COMPILER_VERSION VERSION_LESS 16)
+    message(FATAL_ERROR "clang ${CMAKE_CXX_COMPILER_VERSION} cannot compile libstdc++'s "
+                        "<expected>; use clang++-16 (Debian clang-16)")
+  endif()
+  add_compile_options(-D__cpp_concepts=202002L -Wno-macro-redefined)
+endif()
+
 if(AGW_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)

@@ -13,11 +13,6 @@ if(AGW_BUILD_FUZZERS)
   target_compile_options(agw_protocol PRIVATE -fsanitize=fuzzer-no-link,address,undefined
                                               -fno-omit-frame-pointer)
   target_link_options(agw_protocol INTERFACE -fsanitize=address,undefined)
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 16)
-    # clang < 16 cannot compile libstdc++ 12's <expected>: see protocol/fuzz/compat/expected.
-    target_include_directories(agw_protocol SYSTEM BEFORE PUBLIC
-                               ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/compat)
-  endif()
 endif()
 
 add_subdirectory(tools)
