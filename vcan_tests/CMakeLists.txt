@@ -24,6 +24,9 @@ set_tests_properties(agw_vcan_socketcan_test PROPERTIES LABELS vcan RUN_SERIAL T
 # Tools for the tests and for vcan_tests/tools/measure_facts.py.
 add_executable(agw_vcan_periodic_sender tools/periodic_sender.cpp)
 target_link_libraries(agw_vcan_periodic_sender PRIVATE agw_warnings CLI11::CLI11 fmt::fmt)
+# Sends a frame and SIGKILLs a process a given time later (test_kill_save.py).
+add_executable(agw_vcan_kill_after_send tools/kill_after_send.cpp)
+target_link_libraries(agw_vcan_kill_after_send PRIVATE agw_warnings)
 # CLI11's headers trip g++ 12's -Wnull-dereference (a false positive inside std::string).
 set_source_files_properties(tools/periodic_sender.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 
@@ -32,7 +35,10 @@ set_source_files_properties(tools/periodic_sender.cpp PROPERTIES COMPILE_OPTIONS
 # it vcan-run says so and runs anyway): the timing checks judge the gateway, not the neighbours.
 set(AGW_VCAN_E2E_NICE "-19" CACHE STRING "vcan-run --nice for the end-to-end tests ('' = none)")
 set(e2e_pytest_args -rA)
-foreach(t cyclic calibration refusals)
+foreach(t cyclic calibration refusals faults)
   agw_add_vcan_pytest(NAME vcan_e2e_${t} FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py
                       TIMEOUT 600 NICE "${AGW_VCAN_E2E_NICE}" ARGS ${e2e_pytest_args})
 endforeach()
+# 100 gateway starts, each killed during a SAVE (a few minutes in a UML guest).
+agw_add_vcan_pytest(NAME vcan_e2e_kill_save FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_save.py
+                    TIMEOUT 1200 ARGS ${e2e_pytest_args})

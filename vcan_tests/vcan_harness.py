@@ -118,6 +118,10 @@ def log_dir_for(name: str) -> Path:
     return d
 
 
+def iface_exists(iface: str) -> bool:
+    return Path(f"/sys/class/net/{iface}").exists()
+
+
 def can_receivers(iface: str) -> int:
     """Number of CAN receivers (sockets, filters) the kernel has registered on iface."""
     n = 0
@@ -429,7 +433,7 @@ def period_stats(timestamps: Sequence[float], nominal: float) -> PeriodStats:
 
 __all__ = [
     "Candump", "EXEC_LOG", "Frame", "FrameCollector", "FrameTimeout", "PeriodStats", "Process",
-    "VcanUnavailable", "can_receivers", "cansend", "exec_windows_overlapping", "frame_from_message",
+    "VcanUnavailable", "can_receivers", "iface_exists", "cansend", "exec_windows_overlapping", "frame_from_message",
     "parse_candump_line",
     "parse_candump_log", "period_stats", "require_vcan", "run", "log_dir_for", "vcan_mode",
     "wait_until",
