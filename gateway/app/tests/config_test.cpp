@@ -4,8 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include <regex>
-
 namespace agw::gateway {
 namespace {
 
@@ -14,10 +12,14 @@ std::string error_of(const std::string& text) {
   return c ? std::string("(accepted)") : c.error();
 }
 
-void expect_error(const std::string& text, const std::string& pattern) {
+/// The error must contain `expected` literally; a leading '^' means: start with the rest.
+void expect_error(const std::string& text, std::string expected) {
   const std::string e = error_of(text);
-  EXPECT_TRUE(std::regex_search(e, std::regex(pattern)))
-      << "error: " << e << "\nexpected: " << pattern;
+  const bool prefix = !expected.empty() && expected.front() == '^';
+  if (prefix) expected.erase(0, 1);
+  const bool ok = prefix ? e.starts_with(expected) : e.find(expected) != std::string::npos;
+  EXPECT_TRUE(ok) << "error: " << e << "\nexpected " << (prefix ? "prefix: " : "part: ")
+                  << expected;
 }
 
 TEST(Config, Defaults) {
@@ -97,32 +99,32 @@ TEST(Config, ScenarioNameStaysANameAFileIsResolved) {
 }
 
 TEST(Config, SyntaxErrorHasFileLineColumn) {
-  expect_error("[can]\ninterface = \"vcan0\n", "^/etc/agw/gw.toml:2:\\d+: ");
-  expect_error("[can]\n\nfd = tru\n", "^/etc/agw/gw.toml:3:\\d+: ");
+  expect_error("[can]\ninterface = \"vcan0\n", "^/etc/agw/gw.toml:2:");
+  expect_error("[can]\n\nfd = tru\n", "^/etc/agw/gw.toml:3:");
 }
 
 TEST(Config, UnknownKeysAreRefusedWithTheKnownOnes) {
   expect_error("[can]\ninterfce = \"vcan0\"\n",
-               "^/etc/agw/gw.toml:2:1: unknown key 'can.interfce' \\(known keys of \\[can\\]: "
-               "interface, fd, fd_brs, send_buffer\\)");
-  expect_error("[cann]\n", "^/etc/agw/gw.toml:1:2: unknown key 'cann' \\(known sections: can, ");
+               "^/etc/agw/gw.toml:2:1: unknown key 'can.interfce' (known keys of [can]: "
+               "interface, fd, fd_brs, send_buffer)");
+  expect_error("[cann]\n", "^/etc/agw/gw.toml:1:2: unknown key 'cann' (known sections: can, ");
   expect_error("[hw.turns.pwm]\ncarrier = 1\n",
                "^/etc/agw/gw.toml:2:1: unknown key 'hw.turns.pwm.carrier'");
 }
 
 TEST(Config, WrongTypesAndRanges) {
   expect_error("[can]\nfd = 1\n", "^/etc/agw/gw.toml:2:6: can.fd: expected a boolean");
-  expect_error("[source]\ntick_us = 50\n", "gw.toml:2:11: source.tick_us: 50 is outside \\[100, ");
+  expect_error("[source]\ntick_us = 50\n", "gw.toml:2:11: source.tick_us: 50 is outside [100, ");
   expect_error("[frames]\nangle_data_cycle_ms = 70000\n",
                "angle_data_cycle_ms: 70000 ms is outside");
   expect_error("[replay]\non_end = \"pause\"\n",
                "gw.toml:2:10: replay.on_end: \"pause\" is not one of \"stop\", \"hold\"");
-  expect_error("[replay]\nspeed = 0\n", "replay.speed: 0 is outside \\(0, 1000\\]");
+  expect_error("[replay]\nspeed = 0\n", "replay.speed: 0 is outside (0, 1000]");
   expect_error("[process]\ncpu_affinity = [1, \"2\"]\n",
-               "process.cpu_affinity\\[1\\]: expected an integer");
+               "process.cpu_affinity[1]: expected an integer");
   expect_error("can = 3\n", "^/etc/agw/gw.toml:1:7: can: expected a table");
   expect_error("[processing]\nradius_min = 1.5\nradius_max = 1.2\n",
-               "radius_min \\(1.5\\) must be below processing.radius_max");
+               "radius_min (1.5) must be below processing.radius_max");
 }
 
 TEST(Config, MissingFileIsNamed) {

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include <regex>
+#include <initializer_list>
 
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "protocol/e2e.hpp"
@@ -178,33 +178,40 @@ std::string bind_error(const std::string& text, CyclicFrameOptions o = {}) {
   return e.error();
 }
 
-void expect_error(const std::string& text, const std::string& pattern, CyclicFrameOptions o = {}) {
+/// The error must contain each of `parts`, in this order.
+void expect_error(const std::string& text, std::initializer_list<std::string_view> parts,
+                  CyclicFrameOptions o = {}) {
   const std::string error = bind_error(text, o);
-  EXPECT_TRUE(std::regex_search(error, std::regex(pattern)))
-      << "error: " << error << "\nexpected: " << pattern;
+  std::size_t at = 0;
+  for (const std::string_view part : parts) {
+    const std::size_t found = error.find(part, at);
+    EXPECT_NE(found, std::string::npos) << "error: " << error << "\nexpected: " << part;
+    if (found == std::string::npos) return;
+    at = found + part.size();
+  }
 }
 
 TEST(CyclicFrameRefusals, MissingMessage) {
   const std::string text =
       replace(test::project_dbc_text(), "BO_ 401 Diagnostics: 8", "BO_ 401 Diagnostix: 8");
-  expect_error(text, "no message 'Diagnostics'");
+  expect_error(text, {"no message 'Diagnostics'"});
 }
 
 TEST(CyclicFrameRefusals, MissingSignal) {
   const std::string text = replace(test::project_dbc_text(), " SG_ Velocity :", " SG_ Speed :");
-  expect_error(text, "message 'AngleData' has no signal 'Velocity'");
+  expect_error(text, {"message 'AngleData' has no signal 'Velocity'"});
 }
 
 TEST(CyclicFrameRefusals, MessageTooLongForClassicCan) {
   const std::string text =
       replace(test::project_dbc_text(), "BO_ 400 AngleData: 8", "BO_ 400 AngleData: 12");
-  expect_error(text, "message 'AngleData' is 12 bytes long");
+  expect_error(text, {"message 'AngleData' is 12 bytes long"});
 }
 
 TEST(CyclicFrameRefusals, SignalOutsideAShortMessage) {
   const std::string text =
       replace(test::project_dbc_text(), "BO_ 400 AngleData: 8", "BO_ 400 AngleData: 6");
-  expect_error(text, "AngleData.*(Velocity|Turns).*beyond the 6 bytes");
+  expect_error(text, {"message 'AngleData', signal 'Velocity'", "beyond the 6 bytes"});
 }
 
 TEST(CyclicFrameRefusals, SignalTooNarrowForItsRange) {
@@ -212,25 +219,25 @@ TEST(CyclicFrameRefusals, SignalTooNarrowForItsRange) {
   const std::string text =
       replace(test::project_dbc_text(), "SG_ Turns : 32|14@1- (1,0) [-8191|8191]",
               "SG_ Turns : 32|10@1- (1,0) [-8191|8191]");
-  expect_error(text, "signal 'Turns': its range \\[-8191, 8191\\] does not fit its 10 bits");
+  expect_error(text, {"signal 'Turns': its range [-8191, 8191] does not fit its 10 bits"});
 }
 
 TEST(CyclicFrameRefusals, SignalTooNarrowForWhatTheGatewaySends) {
   // An unsigned Turns cannot hold negative turns; a 0.1 deg Angle only up to 25.5 deg.
   expect_error(replace(test::project_dbc_text(), "SG_ Turns : 32|14@1- (1,0) [-8191|8191]",
                        "SG_ Turns : 32|14@1+ (1,0) [0|16383]"),
-               "signal 'Turns': too narrow");
+               {"signal 'Turns': too narrow"});
   expect_error(replace(test::project_dbc_text(), "SG_ Angle : 16|16@1+ (0.01,0) [0|359.99]",
                        "SG_ Angle : 16|8@1+ (0.1,0) [0|25.5]"),
-               "signal 'Angle': too narrow");
+               {"signal 'Angle': too narrow"});
   expect_error(replace(test::project_dbc_text(), "SG_ Status : 12|3@1+", "SG_ Status : 12|2@1+"),
-               "signal 'Status'");
+               {"signal 'Status'"});
 }
 
 TEST(CyclicFrameRefusals, OverlappingSignals) {
   const std::string text =
       replace(test::project_dbc_text(), "SG_ Status : 12|3@1+", "SG_ Status : 10|3@1+");
-  expect_error(text, "signals 'AliveCounter' and 'Status' overlap|'Status'.*'AliveCounter'");
+  expect_error(text, {"signals 'AliveCounter' and 'Status' overlap (bit 11)"});
 }
 
 TEST(CyclicFrameRefusals, CrcMustBeOneByteAndCounterOneNibble) {
@@ -239,23 +246,24 @@ TEST(CyclicFrameRefusals, CrcMustBeOneByteAndCounterOneNibble) {
                        "(1,0) [0|14] \"\" Tester\n SG_ Status",
                        "SG_ Crc : 0|7@1+ (1,0) [0|127] \"\" Tester\n SG_ AliveCounter : 8|4@1+ "
                        "(1,0) [0|14] \"\" Tester\n SG_ Status"),
-               "message 'AngleData': signal 'Crc' must be one whole byte");
+               {"message 'AngleData': signal 'Crc' must be one whole byte"});
   expect_error(replace(test::project_dbc_text(),
                        "SG_ AliveCounter : 8|4@1+ (1,0) [0|14] \"\" Tester\n SG_ Status",
                        "SG_ AliveCounter : 9|4@1+ (1,0) [0|14] \"\" Tester\n SG_ Status"),
-               "signal 'AliveCounter' must be one nibble");
+               {"signal 'AliveCounter' must be one nibble"});
 }
 
 TEST(CyclicFrameRefusals, ValueTableMustAgree) {
   const std::string text =
       replace(test::project_dbc_text(), "3 \"DEGRADED\" 4 \"FAULT\"", "3 \"FAULT\" 4 \"DEGRADED\"");
-  expect_error(text, "signal 'Status': value table must map \"DEGRADED\" to 3");
+  expect_error(text, {"signal 'Status': value table must map \"DEGRADED\" to 3"});
 }
 
 TEST(CyclicFrameRefusals, CycleTimeFromDbcOrConfiguration) {
   const std::string text =
       replace(test::project_dbc_text(), "BA_ \"GenMsgCycleTime\" BO_ 401 100;\n", "");
-  expect_error(text, "message 'Diagnostics' has no GenMsgCycleTime.*frames.diagnostics_cycle_ms");
+  expect_error(text,
+               {"message 'Diagnostics' has no GenMsgCycleTime", "frames.diagnostics_cycle_ms"});
   CyclicFrameOptions o;
   o.diagnostics_cycle = std::chrono::milliseconds(50);
   EXPECT_EQ(bind_error(text, o), "(bound without error)");
@@ -266,7 +274,7 @@ TEST(CyclicFrameRefusals, DataIdMustBeDefined) {
   text = replace(text, "BA_DEF_DEF_ \"E2EDataId\" 0;\n", "");
   text = replace(text, "BA_DEF_ BO_ \"E2EDataId\" INT 0 65535;\n", "");
   text = replace(text, "BA_ \"E2EDataId\" BO_ 401 2577;\n", "");
-  expect_error(text, "message 'AngleData' has no E2EDataId");
+  expect_error(text, {"message 'AngleData' has no E2EDataId"});
 }
 
 }  // namespace
