@@ -6,8 +6,9 @@
 //   --reference none                 → mechanical = kNone
 //   --reference constant-speed       → mechanical = kHarmonic (orders) or kTable (table_points)
 //   --reference column:NAME          → same, reference = AngleReference::column(values)
-// With a column reference the removed constant becomes Calibration::zero_offset_deg (the
-// output then reads the reference); with constant speed zero_offset_deg is 0, direction +1.
+// With a column reference the removed constant becomes Calibration::zero_offset_deg, in
+// [0, 360) (the output then reads the reference); with constant speed zero_offset_deg is 0.
+// direction is always +1.
 #pragma once
 
 #include <cstddef>

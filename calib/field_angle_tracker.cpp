@@ -16,6 +16,7 @@ int hall_half(double half_deg, bool q0, bool q1) noexcept {
 }
 
 constexpr double kInv360 = 1.0 / 360.0;
+constexpr double kMaxGuessDeg = 1e9;     // ≈ 2.8·10⁶ turns: 77 h at 6000 rpm
 constexpr double kInv180 = 1.0 / 180.0;  // p = half + 180·k
 
 // Difference of two 11-bit two's-complement counter readings, in [−1024, 1023].
@@ -65,11 +66,15 @@ FieldAngleStep FieldAngleTracker::update_general(double half_deg, const Sample& 
     if (!has_position_) {
       p = theta360;
     } else {
-      // Turn from the counter when it was anchored, else from the prediction.
+      // Turn from the counter when it was anchored, else from the prediction. A predicted
+      // step beyond kMaxGuessDeg comes from an absurd time jump, not from motion: no guess
+      // (and no position so far out that half_turns would overflow).
+      double step = rate_dps_ * dt_pred;
+      if (!(std::fabs(step) <= kMaxGuessDeg)) step = 0.0;
       const double ref =
           (use_counter && anchor_valid_)
               ? anchor_position_deg_ + 90.0 * static_cast<double>(count_unwrapped_ - anchor_count_)
-              : position_deg_ + rate_dps_ * dt_pred;
+              : position_deg_ + step;
       p = theta360 + 360.0 * fast_round((ref - theta360) * kInv360);
     }
     if (use_counter) {

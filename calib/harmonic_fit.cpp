@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "calib/angle_coverage.hpp"
+#include "calib/angle_wrap.hpp"
 #include "calib/mechanical_stream.hpp"
 
 namespace agw::calib {
@@ -247,7 +248,7 @@ std::expected<HarmonicSolution, FitError> solve_harmonics(
     hc.sin_coef[h] = x(lin + 2 * static_cast<int>(h) + 1);
   }
   if (!constant_speed) {
-    sol.result.zero_offset_deg = sol.theta0_deg - 360.0 * std::floor(sol.theta0_deg / 360.0);
+    sol.result.zero_offset_deg = wrap360(sol.theta0_deg);
   }
 
   // Pass 2: residuals after correction.

@@ -90,7 +90,7 @@ struct MechanicalFitQuality {
 
 struct HarmonicFitResult {
   HarmonicCorrection correction{};
-  double zero_offset_deg = 0.0;  ///< θ0 (column reference); 0 for constant speed
+  double zero_offset_deg = 0.0;  ///< θ0 in [0, 360) (column reference); 0 for constant speed
   MechanicalFitQuality quality{};
 };
 

@@ -8,6 +8,7 @@
 #include <expected>
 #include <span>
 
+#include "calib/angle_wrap.hpp"
 #include "calib/electrical.hpp"
 #include "calib/field_angle_tracker.hpp"
 #include "calib/fit_error.hpp"
@@ -44,10 +45,7 @@ void walk_record(std::span<const Sample> samples, const ElectricalParams& electr
       if (i == 0) {
         ref_unwrapped = r;
       } else {
-        double d = std::fmod(r - ref_last, 360.0);
-        if (d > 180.0) d -= 360.0;
-        if (d < -180.0) d += 360.0;
-        ref_unwrapped += d;
+        ref_unwrapped += wrap180(r - ref_last);
       }
       ref_last = r;
       y = theta - ref_unwrapped;

@@ -30,8 +30,8 @@ class MinMaxEstimator {
  public:
   explicit MinMaxEstimator(const MinMaxOptions& options = {}) noexcept : options_(options) {}
 
-  /// Errors: kTooFewSamples, kNonFiniteInput, kInsufficientArc, kInvalidParameters (flat
-  /// channel).
+  /// Errors: kTooFewSamples, kNonFiniteInput, kInsufficientArc (a flat channel, or less than
+  /// min_arc_deg of electrical arc), kInvalidParameters (|β| ≥ 45°).
   [[nodiscard]] std::expected<ElectricalFit, FitError> fit(
       std::span<const Sample> samples) const noexcept;
 

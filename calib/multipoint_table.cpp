@@ -4,22 +4,11 @@
 #include <array>
 #include <cmath>
 
+#include "calib/angle_wrap.hpp"
 #include "calib/mechanical_stream.hpp"
 
 namespace agw::calib {
 namespace {
-
-double wrap360(double deg) noexcept {
-  double w = deg - 360.0 * std::floor(deg / 360.0);
-  return w >= 360.0 ? 0.0 : w;
-}
-
-double wrap180(double deg) noexcept {
-  double w = std::fmod(deg, 360.0);
-  if (w > 180.0) w -= 360.0;
-  if (w <= -180.0) w += 360.0;
-  return w;
-}
 
 double effective_spacing(const MultipointTableOptions& o) noexcept {
   return (o.max_spacing_deg > 0.0 && o.max_spacing_deg < kMaxTableSpacingDeg) ? o.max_spacing_deg

@@ -30,7 +30,7 @@ struct ReferencePoint {
 
 struct MultipointFitResult {
   MultipointTable table{};
-  double zero_offset_deg = 0.0;
+  double zero_offset_deg = 0.0;  ///< in [0, 360); 0 from fit() with constant speed
   MechanicalFitQuality quality{};
 };
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "calib/angle_wrap.hpp"
 #include "calib/sim/scenarios.hpp"
 
 namespace agw::calib::bench {
@@ -20,9 +21,7 @@ ErrorFigures evaluate(const Calibration& calibration, std::span<const Sample> sa
     if (!o.valid) continue;
     const double e = o.position_deg - truth[i].shaft_deg;
     err[i] = e;
-    double w = std::fmod(truth[i].shaft_deg, 360.0);
-    if (w < 0.0) w += 360.0;
-    const auto b = static_cast<std::size_t>(w) % 360;
+    const auto b = static_cast<std::size_t>(wrap360(truth[i].shaft_deg));  // 1° bin
     sum[b] += e;
     ++cnt[b];
   }

@@ -292,8 +292,8 @@ class ParamsReader {
       return fail(IoErrc::kInvalidValue, p + "/table",
                   "mechanical is \"table\" but the table is empty");
 
-    if (!number(j["zero_offset_deg"], p + "/zero_offset_deg", -720.0, 720.0, false,
-                c.zero_offset_deg))
+    // One turn, as calib::calibrate() and the gateway produce it.
+    if (!number(j["zero_offset_deg"], p + "/zero_offset_deg", 0.0, 360.0, true, c.zero_offset_deg))
       return false;
     std::int64_t dir = 0;
     if (!integer(j["direction"], p + "/direction", -1, 1, dir)) return false;
@@ -313,7 +313,8 @@ class ParamsReader {
       const std::string pk = fmt::format("{}/{}", p, k);
       if (!object(j[k], pk, {"order", "cos_deg", "sin_deg"})) return false;
       std::int64_t order = 0;
-      if (!integer(j[k]["order"], pk + "/order", 1, 255, order)) return false;
+      // Orders the run-time path evaluates (AngleProcessor ignores others as "not calibrated").
+      if (!integer(j[k]["order"], pk + "/order", 1, calib::kMaxHarmonicOrder, order)) return false;
       for (std::size_t i = 0; i < k; ++i)
         if (h.order[i] == order)
           return fail(IoErrc::kInvalidValue, pk + "/order",

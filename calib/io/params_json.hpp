@@ -8,7 +8,7 @@
 //       "mechanical": "none" | "harmonic" | "table",
 //       "harmonics": [{"order": 1, "cos_deg": …, "sin_deg": …}, …],
 //       "table": [{"measured_deg": …, "error_deg": …}, …],
-//       "zero_offset_deg": …, "direction": 1 | -1
+//       "zero_offset_deg": … (in [0, 360)), "direction": 1 | -1
 //     },
 //     "fit_report": { … }            // optional, any object (quality figures)
 //   }
@@ -26,13 +26,15 @@
 #include <string_view>
 
 #include "calib/io/error.hpp"
+#include "calib/multipoint_table.hpp"
 #include "calib/types.hpp"
 
 namespace agw::calib::io {
 
 inline constexpr std::string_view kParamsFormat = "angle-calib-params";
 inline constexpr int kParamsVersion = 1;
-inline constexpr double kMaxTableSpacingDeg = 30.0;  ///< TI SLYA036
+/// The table spacing limit of agw_calib (TI SLYA036), checked on reading.
+inline constexpr double kMaxTableSpacingDeg = calib::kMaxTableSpacingDeg;
 
 struct ParamsFile {
   calib::Calibration calibration{};

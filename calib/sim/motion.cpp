@@ -13,17 +13,6 @@ namespace {
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
-double duration_of(const MotionSegment& segment) {
-  struct Visitor {
-    double operator()(const ConstantSpeed& m) const { return m.duration_s; }
-    double operator()(const Sweep& m) const { return m.period_s * m.cycles; }
-    double operator()(const RandomMotion& m) const { return m.duration_s; }
-    double operator()(const Stairs& m) const { return m.steps * (m.hold_s + m.move_s); }
-    double operator()(const Hold& m) const { return m.duration_s; }
-  };
-  return std::visit(Visitor{}, segment);
-}
-
 }  // namespace
 
 MotionProfile::MotionProfile(const MotionPlan& plan, std::uint64_t seed)
@@ -32,7 +21,7 @@ MotionProfile::MotionProfile(const MotionPlan& plan, std::uint64_t seed)
   double position = plan.start_deg;
   pieces_.reserve(plan.segments.size());
   for (std::size_t i = 0; i < plan.segments.size(); ++i) {
-    Piece piece{plan.segments[i], t, duration_of(plan.segments[i]), position, {}};
+    Piece piece{plan.segments[i], t, segment_duration_s(plan.segments[i]), position, {}};
     if (const auto* r = std::get_if<RandomMotion>(&piece.segment)) {
       // An independent stream per segment, so that editing one segment leaves the others.
       RandomStream rng(seed ^ (0xA0761D6478BD642Full * (i + 1)));

@@ -44,17 +44,6 @@ Result positive(std::string_view field, double value, double hi) {
 constexpr double kMaxDuration = 1e6;  // s
 constexpr double kMaxSpeed = 1e6;     // deg/s (≈ 166 000 rpm)
 
-double segment_duration(const MotionSegment& segment) {
-  struct Visitor {
-    double operator()(const ConstantSpeed& m) const { return m.duration_s; }
-    double operator()(const Sweep& m) const { return m.period_s * m.cycles; }
-    double operator()(const RandomMotion& m) const { return m.duration_s; }
-    double operator()(const Stairs& m) const { return m.steps * (m.hold_s + m.move_s); }
-    double operator()(const Hold& m) const { return m.duration_s; }
-  };
-  return std::visit(Visitor{}, segment);
-}
-
 Result validate_segment(const std::string& f, const MotionSegment& segment) {
   struct Visitor {
     const std::string& f;
@@ -121,10 +110,21 @@ Result validate_fault(const std::string& f, const Fault& fault) {
 
 }  // namespace
 
+double segment_duration_s(const MotionSegment& segment) {
+  struct Visitor {
+    double operator()(const ConstantSpeed& m) const { return m.duration_s; }
+    double operator()(const Sweep& m) const { return m.period_s * m.cycles; }
+    double operator()(const RandomMotion& m) const { return m.duration_s; }
+    double operator()(const Stairs& m) const { return m.steps * (m.hold_s + m.move_s); }
+    double operator()(const Hold& m) const { return m.duration_s; }
+  };
+  return std::visit(Visitor{}, segment);
+}
+
 double motion_duration_s(const MotionPlan& plan) {
   double total = 0.0;
   for (const auto& segment : plan.segments)
-    total += segment_duration(segment);
+    total += segment_duration_s(segment);
   return total;
 }
 

@@ -278,6 +278,9 @@ struct ScenarioError {
 /// scenario.
 [[nodiscard]] std::expected<void, ScenarioError> validate(const Scenario& scenario);
 
+/// Length of one motion segment in seconds.
+[[nodiscard]] double segment_duration_s(const MotionSegment& segment);
+
 /// Length of one pass of the motion plan in seconds (sum of the segment durations).
 [[nodiscard]] double motion_duration_s(const MotionPlan& plan);
 

@@ -76,6 +76,36 @@ TEST(HarmonicFit, ConstantSpeedRecoversSimulatedCoefficients) {
   EXPECT_LT(fit->quality.peak_residual_deg, 0.06);  // ≈ 5σ over 30 000 samples
 }
 
+TEST(HarmonicFit, OrdersAbove8RecoverTheSimulatedCoefficients) {
+  // Orders beyond 8 take the general recurrence of the basis. With a bridge 3rd harmonic the
+  // 8th..12th mechanical orders are not zero. The electrical parameters are the true ones:
+  // an ellipse fitted to distorted bridges shifts some of the distortion into the 2nd and 4th
+  // orders, which the truth (a perfect electrical calibration) does not have. Tolerance as
+  // above (0.002°).
+  sim::Scenario sc = test::named("app-note");
+  sc.sensor.bridge.harmonic3 = 0.01;
+  const test::Run r = test::run(sc);
+  constexpr std::uint8_t kOrders[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 16};
+  const auto truth = sim::mechanical_error_truth(sc.sensor, kOrders);
+  HarmonicFitOptions o;
+  o.orders = *HarmonicOrders::parse("1-12,16");
+  const auto fit = HarmonicFit(o).fit(r.samples, sim::electrical_truth(sc.sensor.bridge), {});
+  ASSERT_TRUE(fit.has_value()) << to_string(fit.error());
+  ASSERT_EQ(fit->correction.count, 13);
+  double largest_above_8 = 0.0;
+  for (std::size_t i = 0; i < truth.harmonics.count; ++i) {
+    const unsigned k = truth.harmonics.order[i];
+    EXPECT_NEAR(coef(fit->correction, k, true), truth.harmonics.cos_coef[i], 0.002) << "cos " << k;
+    EXPECT_NEAR(coef(fit->correction, k, false), truth.harmonics.sin_coef[i], 0.002) << "sin " << k;
+    if (k > 8) {
+      largest_above_8 = std::fmax(largest_above_8, std::fabs(truth.harmonics.sin_coef[i]));
+      largest_above_8 = std::fmax(largest_above_8, std::fabs(truth.harmonics.cos_coef[i]));
+    }
+  }
+  EXPECT_GT(largest_above_8, 0.01);  // the orders above 8 carry something to recover
+  EXPECT_NEAR(fit->quality.rms_residual_deg, 0.0102, 0.001);  // noise only is left
+}
+
 TEST(HarmonicFit, ReferenceColumnOnSweepsRecoversCoefficientsAndZero) {
   // An encoder column does not need constant speed: fit on the reversing sweeps.
   const sim::Scenario sc = test::named("app-note-eval");
@@ -327,6 +357,44 @@ TEST(Calibrate, ColumnReferenceMakesTheOutputReadTheReference) {
   }
   // Noise only: per-sample σ ≈ 0.01°, max over 30 000 samples ≈ 5σ.
   EXPECT_LT(worst, 0.06);
+}
+
+TEST(Calibrate, ZeroOffsetIsInOneTurnWhenTheReferenceIsAlmostTheMeasuredAngle) {
+  // Calibration::zero_offset_deg is in [0, 360). The fitted constant θ0 is a rounding error
+  // away from 0 here (exact samples, reference = θ + a few ulp): a negative one must wrap to
+  // 0, not to 360.0 (which PARAMS.json refuses and the gateway would show as 360°).
+  ElectricalParams p;
+  p.offset_sin = 0.030;
+  p.amplitude_sin = 2.0;
+  p.amplitude_cos = 1.95;
+  p.beta_rad = 0.02;
+  std::vector<Sample> s;
+  std::vector<double> theta;
+  for (int i = 0; i < 3600; ++i) {
+    theta.push_back(0.1 * i + 0.05);
+    s.push_back(test::exact_sample(theta.back(), p, i * 1e-4));
+  }
+  std::size_t at_zero = 0;
+  for (int k = -60; k <= 60; ++k) {
+    std::vector<double> ref = theta;
+    for (double& d : ref)
+      d += k * 3e-16;
+    for (const auto kind : {MechanicalCorrection::kHarmonic, MechanicalCorrection::kTable}) {
+      CalibrationRequest req;
+      req.mechanical = kind;
+      req.reference = AngleReference::column(ref);
+      const auto c = calibrate(s, req);
+      ASSERT_TRUE(c.has_value()) << to_string(c.error());
+      const double z = c->calibration.zero_offset_deg;
+      ASSERT_GE(z, 0.0) << k;
+      ASSERT_LT(z, 360.0) << k;
+      EXPECT_FALSE(std::signbit(z)) << k;  // no −0 either
+      // It is the fitted constant, ≈ 0 mod 360: a few 1e-13° off.
+      EXPECT_LT(std::fabs(test::wrap180(z)), 1e-9) << k;
+      at_zero += z < 1e-9;
+    }
+  }
+  EXPECT_GT(at_zero, 0u);  // the case that used to give 360.0 was reached
 }
 
 TEST(Calibrate, MethodsAndKinds) {

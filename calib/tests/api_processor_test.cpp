@@ -28,17 +28,32 @@ const Calibration& app_note_calibration() {
 
 struct TurnCheck {
   std::size_t samples = 0, invalid = 0, flips = 0, turn_errors = 0;
-  double worst_deg = 0.0;  ///< max |position − shaft − c|
+  double worst_deg = 0.0;         ///< max |position − shaft − c|
+  double worst_abs_deg = 0.0;     ///< max |wrap180(position − shaft − c_cal)|
+  std::uint32_t valid_flags = 0;  ///< OR of the flags of the valid samples
+  std::uint64_t relocks = 0;
 };
 
-// Position must follow the shaft up to one constant c (set by the first sample) everywhere; a
-// 180° flip or a lost turn shows as ≥ 90° of error. Turns must be floor((shaft + c)/360),
-// except within 1° of a turn boundary (where the residual error may decide either way).
+// The constant c_cal that the app-note calibration leaves between the angle and the shaft
+// (mod 360): constant speed has no zero of its own, so θc − shaft is the mean of the
+// mechanical error, the simulator's MechanicalErrorTruth::constant_deg (≈ 0.002° off).
+double app_note_constant_deg() {
+  constexpr std::uint8_t kOrders[] = {1};
+  return sim::mechanical_error_truth(sim::app_note_sensor(), kOrders).constant_deg;
+}
+
+// Position must follow the shaft up to one constant c (set by the first valid sample)
+// everywhere, and that constant must be the calibration's c_cal modulo 360 (so the first lock
+// from the Hall bits was right too); a 180° flip or a lost turn shows as ≥ 90° of error.
+// Turns must be floor((shaft + c)/360), except within 1° of a turn boundary (where the
+// residual error may decide either way).
 TurnCheck check_turns(const test::Run& r, const Calibration& cal,
                       const AngleProcessorConfig& cfg = {}) {
   AngleProcessor p(cal, cfg);
   TurnCheck tc;
+  const double c_cal = app_note_constant_deg();
   double c = 0.0;
+  bool have_c = false;
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     const AngleOutput o = p.process(r.samples[i]);
     ++tc.samples;
@@ -46,11 +61,17 @@ TurnCheck check_turns(const test::Run& r, const Calibration& cal,
       ++tc.invalid;
       continue;
     }
+    tc.valid_flags |= o.flags;
     const double e = o.position_deg - r.truth[i].shaft_deg;
-    if (i == 0) c = e;
+    if (!have_c) {
+      c = e;
+      have_c = true;
+    }
     const double d = std::fabs(e - c);
+    const double d_abs = std::fabs(test::wrap180(e - c_cal));
     tc.worst_deg = std::fmax(tc.worst_deg, d);
-    if (d > 90.0) ++tc.flips;
+    tc.worst_abs_deg = std::fmax(tc.worst_abs_deg, d_abs);
+    if (d > 90.0 || d_abs > 90.0) ++tc.flips;
     const double ideal = r.truth[i].shaft_deg + c;
     const double frac = ideal / 360.0 - std::floor(ideal / 360.0);
     if (frac > 1.0 / 360.0 && frac < 359.0 / 360.0 &&
@@ -59,7 +80,18 @@ TurnCheck check_turns(const test::Run& r, const Calibration& cal,
     }
     if (std::floor(o.position_deg / 360.0) != o.turns) ++tc.turn_errors;  // contract
   }
+  tc.relocks = p.counters().relocks;
   return tc;
+}
+
+// Short device faults (1 ms of diagnostic band, 16 of them) while the shaft turns: every one
+// invalidates the samples and forces a relock from the Hall bits — at speed, at whatever angle
+// the fault ends, with the misaligned latches — and the turn from the counter or the speed.
+void add_relocks(sim::Scenario& sc) {
+  for (int k = 0; k < 16; ++k) {
+    const double t = 0.05 + 0.1 * k;
+    sc.faults.push_back(sim::Fault{t, t + 1e-3, sim::DiagnosticBandFault{}});
+  }
 }
 
 // ---- acceptance 3 ---------------------------------------------------------------------------
@@ -68,24 +100,35 @@ class FastTurns : public ::testing::TestWithParam<double> {};
 
 TEST_P(FastTurns, NoFlipsExactTurnsWithAndWithoutCounter) {
   // ±20 turns at 6000 rpm (36 000 °/s), 20 kHz, instant reversals, 3° Hall hysteresis, Hall
-  // misalignment swept over ±40°. The calibrated angle error is ≈ 0.01° RMS; 0.1° allows the
-  // noise peaks. Every sample must be valid.
+  // misalignment swept over ±40°; the lock at the first sample, and 16 relocks at speed after
+  // short device faults. The calibrated angle error is ≈ 0.01° RMS; 0.1° allows the noise
+  // peaks. No flag on any valid sample (the 40° misalignment is no Hall mismatch).
   const double mis = GetParam();
   for (const char* name : {"fast-6000rpm", "fast-6000rpm-tmag6181"}) {
-    sim::Scenario sc = test::named(name);
-    sc.sensor.hall.misalignment_deg = mis;
-    const test::Run r = test::run(sc);
-    for (bool use_counter : {true, false}) {
-      AngleProcessorConfig cfg;
-      cfg.use_quadrant_counter = use_counter;
-      const TurnCheck tc = check_turns(r, app_note_calibration(), cfg);
-      SCOPED_TRACE(::testing::Message()
-                   << name << " misalignment " << mis << " counter " << use_counter);
-      EXPECT_EQ(tc.invalid, 0u);
-      EXPECT_EQ(tc.flips, 0u);
-      EXPECT_EQ(tc.turn_errors, 0u);
-      EXPECT_LT(tc.worst_deg, 0.1);
-      EXPECT_EQ(tc.samples, r.samples.size());
+    for (const bool relocks : {false, true}) {
+      sim::Scenario sc = test::named(name);
+      sc.sensor.hall.misalignment_deg = mis;
+      sc.motion.start_deg = 11.0 * mis;  // the first lock at a different angle each time
+      if (relocks) add_relocks(sc);
+      const test::Run r = test::run(sc);
+      std::size_t faulted = 0;
+      for (const sim::Truth& t : r.truth)
+        faulted += t.faults != 0;
+      for (bool use_counter : {true, false}) {
+        AngleProcessorConfig cfg;
+        cfg.use_quadrant_counter = use_counter;
+        const TurnCheck tc = check_turns(r, app_note_calibration(), cfg);
+        SCOPED_TRACE(::testing::Message() << name << " misalignment " << mis << " counter "
+                                          << use_counter << " relocks " << relocks);
+        EXPECT_EQ(tc.samples, r.samples.size());
+        EXPECT_EQ(tc.invalid, faulted);  // exactly the samples of the faults
+        EXPECT_EQ(tc.relocks, relocks ? 17u : 1u);
+        EXPECT_EQ(tc.flips, 0u);
+        EXPECT_EQ(tc.turn_errors, 0u);
+        EXPECT_LT(tc.worst_deg, 0.1);
+        EXPECT_LT(tc.worst_abs_deg, 0.1);
+        EXPECT_EQ(tc.valid_flags, 0u);
+      }
     }
   }
 }
@@ -95,23 +138,48 @@ INSTANTIATE_TEST_SUITE_P(HallMisalignment, FastTurns,
                                            0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0));
 
 TEST(AngleProcessor, TurnsAreRightFromTheFirstSampleWhateverTheStart) {
-  // Lock at power-up from the Hall bits: start at every 7.5° around the circle, 40° misaligned.
-  for (double start = 0.0; start < 360.0; start += 7.5) {
-    sim::Scenario sc = test::named("app-note");
-    sc.sensor.hall.misalignment_deg = 40.0;
-    sc.motion.start_deg = start;
-    sc.motion.segments = {sim::ConstantSpeed{0.05, -360.0}};
-    const test::Run r = test::run(sc);
-    AngleProcessor p(app_note_calibration());
-    const AngleOutput o = p.process(r.samples[0]);
-    // The calibration's zero is arbitrary (constant speed), so compare with the same
-    // processor's reading of a 40°-aligned twin: the two must agree, not be 180° apart.
-    sc.sensor.hall.misalignment_deg = 0.0;
-    const test::Run r0 = test::run(sc);
-    AngleProcessor p0(app_note_calibration());
-    const AngleOutput o0 = p0.process(r0.samples[0]);
-    EXPECT_NEAR(test::wrap180(o.angle_deg - o0.angle_deg), 0.0, 0.1) << "start " << start;
+  // Lock at power-up from the Hall bits: start at every 7.5° around the circle, ±40° misaligned.
+  for (const double mis : {-40.0, 40.0})
+    for (double start = 0.0; start < 360.0; start += 7.5) {
+      sim::Scenario sc = test::named("app-note");
+      sc.sensor.hall.misalignment_deg = mis;
+      sc.motion.start_deg = start;
+      sc.motion.segments = {sim::ConstantSpeed{0.05, -360.0}};
+      const test::Run r = test::run(sc);
+      AngleProcessor p(app_note_calibration());
+      const AngleOutput o = p.process(r.samples[0]);
+      // The calibration's zero is arbitrary (constant speed), so compare with the same
+      // processor's reading of a 40°-aligned twin: the two must agree, not be 180° apart.
+      sc.sensor.hall.misalignment_deg = 0.0;
+      const test::Run r0 = test::run(sc);
+      AngleProcessor p0(app_note_calibration());
+      const AngleOutput o0 = p0.process(r0.samples[0]);
+      EXPECT_NEAR(test::wrap180(o.angle_deg - o0.angle_deg), 0.0, 0.1)
+          << "start " << start << " misalignment " << mis;
+    }
+}
+
+TEST(AngleProcessor, WithoutCounterTurnsAcrossAnInvalidStretchComeFromTheLastSpeed) {
+  // TMAG6180, 2 s of collapsed radius (invalid) at a steady 360 °/s: 720° pass unseen. The
+  // relock takes the half from the Hall bits and the turn from the last speed, so the position
+  // carries on as if nothing had happened (a wrong guess would be ≥ 180° off).
+  const test::Run r = test::run("fault-radius-collapse");
+  AngleProcessor p(app_note_calibration());
+  double c = 0.0, worst = 0.0;
+  std::size_t invalid = 0;
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    const AngleOutput o = p.process(r.samples[i]);
+    if (!o.valid) {
+      ++invalid;
+      continue;
+    }
+    const double e = o.position_deg - r.truth[i].shaft_deg;
+    if (i == 0) c = e;
+    worst = std::fmax(worst, std::fabs(e - c));
   }
+  EXPECT_EQ(invalid, 20000u);  // [2, 4) s at 10 kHz
+  EXPECT_EQ(p.counters().relocks, 2u);
+  EXPECT_LT(worst, 0.1);
 }
 
 TEST(AngleProcessor, CounterKeepsTurnsThroughSleepWhenSpeedChanges) {
@@ -235,6 +303,28 @@ TEST(HealthFlags, OffsetDriftFromARamp) {
   EXPECT_EQ(f.outside_set, 0u);
 }
 
+TEST(HealthFlags, OffsetEstimateIsTheOffsetInVolts) {
+  // An offset present from the start (+100 / −80 mV): after 6 time constants the estimate is
+  // the offset itself, mapped back through amplitudes and β. Over 3 s of 1 turn/s the estimate
+  // scatters by ≈ 50 µV; 0.3 mV is 6× that, and 8× below what a wrong mapping gives (β term
+  // missing: 2.2 mV; amplitudes swapped: 2.4 mV).
+  sim::Scenario sc = test::named("fault-offset-step");
+  sc.faults[0].start_s = 0.0;
+  sc.faults[0].end_s = 100.0;
+  const test::Run r = test::run(sc);
+  AngleProcessor p(app_note_calibration());
+  double worst_sin = 0.0, worst_cos = 0.0;
+  for (const Sample& s : r.samples) {
+    const AngleOutput o = p.process(s);
+    if (s.t_s < 3.0) continue;
+    worst_sin = std::fmax(worst_sin, std::fabs(o.offset_drift_sin_v - 0.100));
+    worst_cos = std::fmax(worst_cos, std::fabs(o.offset_drift_cos_v + 0.080));
+    ASSERT_NE(o.flags & health::kOffsetDrift, 0u);
+  }
+  EXPECT_LT(worst_sin, 0.3e-3);
+  EXPECT_LT(worst_cos, 0.3e-3);
+}
+
 TEST(HealthFlags, OffsetWithinTheLimitIsNoDrift) {
   // A 20 mV step (below the 50 mV limit) must not raise it.
   sim::Scenario sc = test::named("fault-offset-step");
@@ -276,6 +366,52 @@ TEST(HealthFlags, HallMismatchStuckLatch) {
 }
 TEST(HealthFlags, HallMismatchShiftedLatches) {
   expect_hall_fault_flagged_without_flip("fault-hall-shifted");
+}
+
+TEST(HealthFlags, HallMismatchNeedsSamplesInARow) {
+  // Both latches inverted (the Hall quadrant 180° off) for 3 samples is a glitch: no flag;
+  // for 4 samples (hall_mismatch_samples) it is flagged from the 4th on, and clears after.
+  const test::Run r = test::run("app-note-eval");
+  for (const std::size_t run_length : {3u, 4u}) {
+    std::vector<Sample> s = r.samples;
+    const std::size_t at = 20000;
+    for (std::size_t i = at; i < at + run_length; ++i) {
+      s[i].q0 = !s[i].q0;
+      s[i].q1 = !s[i].q1;
+    }
+    AngleProcessor p(app_note_calibration());
+    std::size_t flagged = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const AngleOutput o = p.process(s[i]);
+      const bool set = (o.flags & health::kHallMismatch) != 0;
+      flagged += set;
+      if (set) {
+        EXPECT_EQ(i, at + 3) << run_length;
+      }
+    }
+    EXPECT_EQ(flagged, run_length == 4 ? 1u : 0u) << run_length;
+    EXPECT_EQ(p.counters().hall_mismatch_samples, run_length);
+  }
+}
+
+TEST(HealthFlags, HallToleranceIsConfigurable) {
+  // 40° misalignment (+1.5° hysteresis) puts the angle up to 86.5° from its Hall quadrant's
+  // centre: inside the default 45° + 45°, outside 45° + 20°.
+  const test::Run r = test::run("hall-misaligned-40");
+  AngleProcessorConfig tight;
+  tight.hall_tolerance_deg = 20.0;
+  AngleProcessor p(app_note_calibration(), tight);
+  std::size_t flagged = 0;
+  double worst = 0.0, c = 0.0;
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    const AngleOutput o = p.process(r.samples[i]);
+    flagged += (o.flags & health::kHallMismatch) != 0;
+    const double e = o.position_deg - r.truth[i].shaft_deg;
+    if (i == 0) c = e;
+    worst = std::fmax(worst, std::fabs(e - c));
+  }
+  EXPECT_GT(flagged, r.samples.size() / 20);
+  EXPECT_LT(worst, 0.1);  // a flag, not a different angle
 }
 
 TEST(HealthFlags, Saturated) {
@@ -474,6 +610,31 @@ TEST(AngleProcessor, FastPathMatchesTheLibmReference) {
     }
     EXPECT_LT(worst, 1e-5);
   }
+}
+
+TEST(AngleProcessor, HarmonicOrdersAbove8MatchTheLibmReference) {
+  // Orders beyond the straight-line 1..8 take the general recurrence (any order ≤ 64).
+  Calibration c = app_note_calibration();
+  HarmonicCorrection& h = c.harmonics;
+  h = {};
+  const std::uint8_t orders[] = {1, 2, 3, 9, 10, 15, 16, 33, 64};
+  for (const std::uint8_t k : orders) {
+    h.order[h.count] = k;
+    h.cos_coef[h.count] = 0.05 + 0.01 * k;
+    h.sin_coef[h.count] = -0.03 + 0.005 * k;
+    ++h.count;
+  }
+  const test::Run r = test::run("app-note-eval");
+  AngleProcessor fast(c), slow(c);
+  double worst = 0.0, spread = 0.0;
+  for (const Sample& s : r.samples) {
+    const AngleOutput a = fast.process(s);
+    const AngleOutput b = slow.process_reference(s);
+    worst = std::fmax(worst, std::fabs(a.position_deg - b.position_deg));
+    spread = std::fmax(spread, std::fabs(harmonic_error_deg(h, fast.measured_deg())));
+  }
+  EXPECT_LT(worst, 1e-5);  // as FastPathMatchesTheLibmReference
+  EXPECT_GT(spread, 0.5);  // the correction is large enough to notice a wrong term
 }
 
 TEST(AngleProcessor, MeasuredAngleIsBeforeMechanicalCorrection) {

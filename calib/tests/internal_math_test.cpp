@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "calib/angle_coverage.hpp"
+#include "calib/angle_wrap.hpp"
 #include "calib/fast_math.hpp"
 #include "calib/field_angle_tracker.hpp"
 #include "calib/tests/support.hpp"
@@ -40,6 +41,36 @@ TEST(FastAtan2, OctantEdgesAndSpecialValues) {
   EXPECT_EQ(fast_atan2(0.0, 0.0), 0.0);
   EXPECT_NEAR(fast_atan2(0.0, -1.0), M_PI, 1e-15);  // the branch cut as std::atan2
   EXPECT_NEAR(fast_atan2(-0.0, -1.0), -M_PI, 1e-15);
+}
+
+TEST(AngleWrap, OneTurnWithoutThe360Edge) {
+  const double tiny = 1e-300;
+  EXPECT_EQ(wrap360(-tiny), 0.0);  // 360 − 1e-300 rounds to 360: that is 0
+  EXPECT_FALSE(std::signbit(wrap360(-0.0)));
+  EXPECT_EQ(wrap360(360.0), 0.0);
+  EXPECT_EQ(wrap360(-360.0), 0.0);
+  EXPECT_EQ(wrap360(725.5), 5.5);
+  EXPECT_EQ(wrap360(-90.0), 270.0);
+  EXPECT_LT(wrap360(std::nextafter(720.0, 0.0)), 360.0);
+  EXPECT_EQ(wrap360(1e300), std::fmod(1e300, 360.0));  // exact for any finite value
+  EXPECT_TRUE(std::isnan(wrap360(std::numeric_limits<double>::infinity())));
+  for (double d = -1000.0; d < 1000.0; d += 0.37) {
+    const double w = wrap360(d);
+    ASSERT_GE(w, 0.0) << d;
+    ASSERT_LT(w, 360.0) << d;
+    ASSERT_NEAR(std::remainder(w - d, 360.0), 0.0, 1e-12) << d;
+  }
+  EXPECT_EQ(wrap180(180.0), 180.0);
+  EXPECT_EQ(wrap180(-180.0), 180.0);
+  EXPECT_EQ(wrap180(190.0), -170.0);
+  EXPECT_EQ(wrap180(-540.0), 180.0);
+  EXPECT_EQ(wrap180(-tiny), -tiny);
+  for (double d = -1000.0; d < 1000.0; d += 0.37) {
+    const double w = wrap180(d);
+    ASSERT_GT(w, -180.0) << d;
+    ASSERT_LE(w, 180.0) << d;
+    ASSERT_NEAR(std::remainder(w - d, 360.0), 0.0, 1e-12) << d;
+  }
 }
 
 TEST(AngleCoverage, LargestGapDefinesCoverage) {
@@ -129,6 +160,74 @@ TEST(FieldAngleTracker, CounterKeepsTurnsAcrossAGap) {
   const FieldAngleStep st = tr.update(130.0, s);
   EXPECT_TRUE(st.relocked);
   EXPECT_NEAR(st.position_deg, 3600.0 + 130.0, 1e-9);
+}
+
+TEST(FieldAngleTracker, CounterOverrulesContinuityByWholeTurns) {
+  // Within max_gap (5 ms) but faster than continuity can follow: at rest at 30°, then 370°
+  // further (four quadrant boundaries: count +4). Continuity alone picks 40°; the counter's
+  // anchor says 30° + 4·90° = 390°, so the turn is corrected to 400°.
+  FieldAngleTracker tr;
+  Sample s;
+  s.has_quadrant_count = true;
+  s.quadrant_count = 7;
+  for (int i = 0; i < 3; ++i) {  // locked, rate 0
+    s.t_s = i * 1e-3;
+    ASSERT_NEAR(tr.update(30.0, s).position_deg, 30.0, 1e-12);
+  }
+  s.t_s = 7e-3;
+  s.quadrant_count = 11;
+  const FieldAngleStep st = tr.update(40.0, s);  // 400° ≡ 40°: quadrant 0, Q1Q0 = 00
+  EXPECT_FALSE(st.relocked);
+  EXPECT_TRUE(st.counter_corrected);
+  EXPECT_NEAR(st.position_deg, 400.0, 1e-9);
+  // Without the counter the same samples give the continuity answer.
+  FieldAngleTrackerConfig no_counter;
+  no_counter.use_quadrant_counter = false;
+  FieldAngleTracker plain(no_counter);
+  for (int i = 0; i < 3; ++i) {
+    s.t_s = i * 1e-3;
+    s.quadrant_count = 7;
+    plain.update(30.0, s);
+  }
+  s.t_s = 7e-3;
+  EXPECT_NEAR(plain.update(40.0, s).position_deg, 40.0, 1e-9);
+}
+
+TEST(FieldAngleTracker, AnAbsurdTimeJumpIsNoTurnGuess) {
+  // Across a gap the TMAG6180 guesses the turn from the last speed. A record may jump far
+  // ahead in time (t_s only has to increase): 10^300 s at 360 °/s is no guess, and was a
+  // position of 10^302° whose half_turns overflowed int64. The angle must stay next to the
+  // last position. A long but real gap (10 s) is still guessed: 10 turns.
+  auto turning = [](FieldAngleTracker& tr, Sample& s, double& theta) {
+    for (int i = 0; i < 100; ++i) {  // 360 °/s at 10 kHz
+      theta = 10.0 + 0.036 * i;
+      s.t_s = i * 1e-4;
+      s.q0 = std::sin(theta * test::kDegToRad) < 0.0;
+      s.q1 = std::cos(theta * test::kDegToRad) < 0.0;
+      tr.update(theta, s);
+    }
+  };
+  {
+    FieldAngleTracker tr;
+    Sample s;
+    double theta = 0.0;
+    turning(tr, s, theta);
+    s.t_s = 1e300;
+    const FieldAngleStep st = tr.update(theta, s);
+    EXPECT_TRUE(st.relocked);
+    EXPECT_NEAR(st.position_deg, theta, 1e-9);
+    EXPECT_EQ(st.half_turns, 0);
+  }
+  {
+    FieldAngleTracker tr;
+    Sample s;
+    double theta = 0.0;
+    turning(tr, s, theta);
+    s.t_s += 10.0;
+    const FieldAngleStep st = tr.update(theta, s);  // 3600° later: the same angle
+    EXPECT_TRUE(st.relocked);
+    EXPECT_NEAR(st.position_deg, theta + 3600.0, 1e-6);
+  }
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "calib/angle_wrap.hpp"
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
 #include "calib/types.hpp"
@@ -76,11 +77,7 @@ inline std::vector<Sample> exact_arc(double from_deg, double to_deg, std::size_t
   return v;
 }
 
-inline double wrap180(double d) {
-  double w = std::fmod(d, 360.0);
-  if (w > 180.0) w -= 360.0;
-  if (w <= -180.0) w += 360.0;
-  return w;
-}
+using calib::wrap180;
+using calib::wrap360;
 
 }  // namespace agw::calib::test

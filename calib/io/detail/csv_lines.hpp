@@ -73,10 +73,17 @@ inline void split_fields(std::string_view line, std::vector<CsvField>& out) {
 
 enum class NumberStatus { kOk, kEmpty, kNotANumber, kNotFinite };
 
+/// One leading '+' is accepted (from_chars does not take it); a second sign is not ("+-1").
+inline bool strip_plus(std::string_view& text) noexcept {
+  if (text.front() != '+') return true;
+  text.remove_prefix(1);
+  return text.empty() || (text.front() != '+' && text.front() != '-');
+}
+
 /// The whole field must be one number (a leading '+' is accepted).
 inline NumberStatus parse_double(std::string_view text, double& value) noexcept {
   if (text.empty()) return NumberStatus::kEmpty;
-  if (text.front() == '+') text.remove_prefix(1);
+  if (!strip_plus(text)) return NumberStatus::kNotANumber;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (ec == std::errc::result_out_of_range) return NumberStatus::kNotFinite;
   if (ec != std::errc() || ptr != text.data() + text.size()) return NumberStatus::kNotANumber;
@@ -86,7 +93,7 @@ inline NumberStatus parse_double(std::string_view text, double& value) noexcept 
 /// The whole field must be one integer (a leading '+' is accepted).
 inline NumberStatus parse_int(std::string_view text, std::int64_t& value) noexcept {
   if (text.empty()) return NumberStatus::kEmpty;
-  if (text.front() == '+') text.remove_prefix(1);
+  if (!strip_plus(text)) return NumberStatus::kNotANumber;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (ec != std::errc() || ptr != text.data() + text.size()) return NumberStatus::kNotANumber;
   return NumberStatus::kOk;

@@ -108,6 +108,13 @@ TEST(SamplesCsv, RefusesBadInputWithFileLineColumnAndMessage) {
        "column sin_n: 'abc' is not a number"},
       {"trailing junk", h + "0,1,1,1,1.5V,0,0\n", IoErrc::kNotANumber, ":2:9",
        "column cos_n: '1.5V' is not a number"},
+      {"two signs", h + "0,+-1,1,1,1,0,0\n", IoErrc::kNotANumber, ":2:3",
+       "column sin_p: '+-1' is not a number"},
+      {"a sign alone", h + "0,1,+,1,1,0,0\n", IoErrc::kNotANumber, ":2:5",
+       "column sin_n: '+' is not a number"},
+      {"count with two signs",
+       "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1,quadrant_count\n0,1,1,1,1,0,0,+-3\n",
+       IoErrc::kBadQuadrantCount, ":2:15", "'+-3'"},
       {"empty field", h + "0,1,,1,1,0,0\n", IoErrc::kNotANumber, ":2:5",
        "column sin_n: empty field"},
       {"NaN", h + "0,nan,1,1,1,0,0\n", IoErrc::kNotFinite, ":2:3",
@@ -131,6 +138,9 @@ TEST(SamplesCsv, RefusesBadInputWithFileLineColumnAndMessage) {
        IoErrc::kBadQuadrantCount, ":2:15", "'1024'"},
       {"bad reference value", "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1,ref\n0,1,1,1,1,0,0,x\n",
        IoErrc::kNotANumber, ":2:15", "column ref: 'x'", SamplesReadOptions{{"ref"}, {}, false}},
+      {"NaN reference value", "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1,ref\n0,1,1,1,1,0,0,NaN\n",
+       IoErrc::kNotFinite, ":2:15", "column ref: 'NaN' is not a finite number",
+       SamplesReadOptions{{"ref"}, {}, false}},
   };
   TempDir dir;
   for (const auto& c : cases) {
