@@ -16,6 +16,9 @@
 //  - Sampling thread: take_calibration() before each sample, observe() after it. Both are
 //    noexcept and do no allocation, lock or I/O. A new calibration (fit, ABORT, LOAD, RESET,
 //    SET_ZERO, SET_DIRECTION) reaches the sampling thread at its next take_calibration().
+//    observe() stamps the position with the clock (so the clock must be readable from the
+//    sampling thread: SteadyClock and ManualClock are); SET_ZERO / ADD_POINT refuse a position
+//    older than config.position_timeout.
 //  - Everything else is for the control thread only.
 //  - The engine, store, security session, clock and sink must outlive the machine. A job still
 //    queued or running when the machine is destroyed uses only the engine or store and a
@@ -54,6 +57,10 @@ class ResponseSink {
 struct CommandMachineConfig {
   /// Minimum spacing of CALIBRATION_PROGRESS frames (bus load at high speed).
   std::chrono::milliseconds progress_interval{50};
+  /// SET_ZERO and ADD_POINT use the position of the last processed sample only if it is younger
+  /// than this (else NACK_WRONG_STATE): a source that stops delivering samples is never
+  /// observed as invalid, its last position just ages. Give it the pipeline's stale time-out.
+  std::chrono::milliseconds position_timeout{50};
   /// Log lines (failed LOAD/SAVE with their reason, fit failures). May be empty.
   std::function<void(std::string_view)> log;
   /// Called from the worker thread when a job has finished: poll() has work (e.g. write an
@@ -106,7 +113,8 @@ class CommandStateMachine {
   // ---- sampling thread
   /// The calibration to install before the next sample, or nullptr when unchanged.
   [[nodiscard]] const calib::Calibration* take_calibration() noexcept;
-  /// After each processed sample: feeds a running collection and publishes the position.
+  /// After each processed sample: feeds a running collection and publishes the position
+  /// (`valid` = false when the sample gave no usable angle) with the time it was observed.
   void observe(const calib::Sample& sample, double angle_deg, double measured_deg,
                bool valid) noexcept;
 
@@ -122,6 +130,10 @@ class CommandStateMachine {
   struct PublishedCalibration {
     calib::Calibration calibration{};
     std::uint64_t sequence = 0;
+  };
+  struct TimedObservation {
+    SampleObservation observation{};
+    MonotonicTime at{};  ///< clock_ when the sampling thread published it
   };
 
   Response respond(std::uint8_t command, Result result) const;
@@ -154,6 +166,7 @@ class CommandStateMachine {
   void finish_job(JobResult&& result);
   void send_progress(bool force);
   void log(std::string_view line) const;
+  /// The latest published position; valid = false when it is older than position_timeout.
   [[nodiscard]] SampleObservation latest_observation();
 
   CalibrationEngine* engine_;
@@ -180,7 +193,7 @@ class CommandStateMachine {
 
   // sampling ↔ control hand-over (lock-free)
   std::unique_ptr<TripleBuffer<PublishedCalibration>> to_sampling_;
-  std::unique_ptr<TripleBuffer<SampleObservation>> from_sampling_;
+  std::unique_ptr<TripleBuffer<TimedObservation>> from_sampling_;
   std::uint64_t sampling_sequence_ = 0;  // sampling thread: sequence in use
   std::atomic<CalState> atomic_state_{CalState::kIdle};
   std::atomic<bool> atomic_invalid_{false};

@@ -8,4 +8,4 @@ target_link_libraries(agw_gateway_security
 
 agw_add_gtest(agw_gateway_security_tests
   SOURCES tests/security_session_test.cpp tests/secret_test.cpp
-  LIBS agw_gateway_security)
+  LIBS agw_gateway_security OpenSSL::Crypto)

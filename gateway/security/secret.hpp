@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <expected>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -51,7 +52,12 @@ class Secret {
 /// lines ("PATH: …"), meant to stop start-up.
 [[nodiscard]] std::expected<Secret, std::string> load_secret_file(const std::string& path);
 
-/// The key that unlocks `seed` (see file comment).
+/// The key that unlocks `seed` (see file comment); nullopt when libcrypto cannot compute the
+/// HMAC (a broken OpenSSL installation or configuration). The gateway's check uses this one, so
+/// that such a failure refuses every key (fail closed).
+[[nodiscard]] std::optional<std::uint32_t> try_compute_key(const Secret& secret,
+                                                           std::uint32_t seed) noexcept;
+/// try_compute_key(), 0 on failure (for testers' tools and tests).
 [[nodiscard]] std::uint32_t compute_key(const Secret& secret, std::uint32_t seed) noexcept;
 
 }  // namespace agw::gateway

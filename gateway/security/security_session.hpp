@@ -50,7 +50,8 @@ enum class SecurityRefusal : std::uint8_t {
   kRandomError,  ///< the system random source failed (no seed issued)
 };
 
-/// Source of seeds. SystemRandom uses getrandom(2).
+/// Source of seeds. SystemRandom uses getrandom(2), never blocking (EAGAIN while the kernel's
+/// pool is not yet initialised is an error: no seed is issued).
 class RandomSource {
  public:
   virtual ~RandomSource() = default;

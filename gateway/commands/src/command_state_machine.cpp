@@ -48,7 +48,7 @@ CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, CalibrationS
       clock_(&clock),
       config_(std::move(config)),
       to_sampling_(std::make_unique<TripleBuffer<PublishedCalibration>>()),
-      from_sampling_(std::make_unique<TripleBuffer<SampleObservation>>()),
+      from_sampling_(std::make_unique<TripleBuffer<TimedObservation>>()),
       mailbox_(std::make_shared<Mailbox>()) {
   mailbox_->wake = config_.wake;
   store_generation_ = initial.status == LoadStatus::kLoaded ? initial.stored.generation : 0;
@@ -104,7 +104,10 @@ void CommandStateMachine::log(std::string_view line) const {
 
 SampleObservation CommandStateMachine::latest_observation() {
   from_sampling_->refresh();
-  return from_sampling_->front();
+  const TimedObservation& latest = from_sampling_->front();
+  SampleObservation o = latest.observation;
+  if (clock_->now() - latest.at > config_.position_timeout) o.valid = false;  // sensor silent
+  return o;
 }
 
 MachineSnapshot CommandStateMachine::snapshot() const {
@@ -135,11 +138,9 @@ const calib::Calibration* CommandStateMachine::take_calibration() noexcept {
 void CommandStateMachine::observe(const calib::Sample& sample, double angle_deg,
                                   double measured_deg, bool valid) noexcept {
   engine_->feed(sample);
-  SampleObservation& o = from_sampling_->back();
-  o.angle_deg = angle_deg;
-  o.measured_deg = measured_deg;
-  o.valid = valid;
-  o.calibration_sequence = sampling_sequence_;
+  TimedObservation& slot = from_sampling_->back();
+  slot.observation = {angle_deg, measured_deg, valid, sampling_sequence_};
+  slot.at = clock_->now();
   from_sampling_->publish();
 }
 

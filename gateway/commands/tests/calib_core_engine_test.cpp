@@ -7,6 +7,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "calib/angle_processor.hpp"
+
 namespace agw::gateway {
 namespace {
 
@@ -164,6 +166,57 @@ TEST(CalibCoreEngine, PointRules) {
   for (std::size_t i = 0; i < kMaxSessionPoints; ++i)
     ASSERT_TRUE(full.add_point(0.0, {0, 0.51 * static_cast<double>(i) + 0.05, true, 1})) << i;
   EXPECT_EQ(full.add_point(0.0, {0, 359.0, true, 1}).error(), PointError::kTableFull);
+}
+
+}  // namespace
+}  // namespace agw::gateway
+
+namespace agw::gateway {
+namespace {
+
+// ADD_POINT's ReferenceAngle is in the user's frame (after direction and zero): through the real
+// run-time path, a MULTIPOINT fit must make the user angle read every reference, whatever the
+// direction and the zero in effect before.
+TEST(CalibCoreEngine, MultipointReferencesAreUserAnglesThroughTheRunTimePath) {
+  for (const std::int8_t direction : {std::int8_t{1}, std::int8_t{-1}}) {
+    for (const double zero_before : {0.0, 33.0, 301.5}) {
+      SCOPED_TRACE(::testing::Message()
+                   << "direction " << int(direction) << " zero " << zero_before);
+      calib::Calibration in_effect;
+      in_effect.calibrated = true;
+      in_effect.electrical = kTrue;
+      in_effect.direction = direction;
+      in_effect.zero_offset_deg = zero_before;
+      CalibCoreEngine e;
+      e.begin({Method::kMultipoint, 0, kDefaultHarmonicMask}, in_effect);
+      // The shaft at truth 0°, 15°, …: the field angle is off by 5° + 0.3·sin(2·truth). The
+      // tester's reference frame puts its 0 at truth 0 and counts in the gateway's direction.
+      const auto field_at = [](double truth) {
+        return truth + 5.0 + 0.3 * std::sin(2.0 * truth * std::numbers::pi / 180.0);
+      };
+      const auto reference_at = [&](double truth) {
+        return std::fmod(direction * truth + 720.0, 360.0);
+      };
+      calib::AngleProcessor before(in_effect);
+      for (int i = 0; i < 24; ++i) {
+        const double truth = 15.0 * i;
+        const calib::AngleOutput o = before.process_reference(sample_at(i * 1e-3, field_at(truth)));
+        ASSERT_TRUE(o.valid);
+        ASSERT_TRUE(
+            e.add_point(reference_at(truth), {o.angle_deg, before.measured_deg(), true, 1}));
+      }
+      const auto r = e.fit();
+      ASSERT_TRUE(r);
+      calib::AngleProcessor after(r->calibration);
+      for (int i = 0; i < 24; ++i) {
+        const double truth = 15.0 * i;
+        const calib::AngleOutput o = after.process_reference(sample_at(i * 1e-3, field_at(truth)));
+        // 1e-6°: noise-free samples, exact table nodes; only the electrical numerics remain.
+        EXPECT_NEAR(std::remainder(o.angle_deg - reference_at(truth), 360.0), 0.0, 1e-6)
+            << "truth " << truth;
+      }
+    }
+  }
 }
 
 }  // namespace

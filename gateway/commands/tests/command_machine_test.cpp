@@ -383,6 +383,31 @@ TEST_F(Machine, SetZeroNeedsAValidPosition) {
   expect_refused(SetZero{0.0}, Result::kNackWrongState, /*tick=*/false);
 }
 
+// A sensor that stops delivering samples is never observed as invalid (the sampling side has
+// nothing to process): the last position must age out, not stay "valid" for ever.
+TEST_F(Machine, PositionOfASensorThatStoppedIsNotUsed) {
+  reach(CalState::kCollecting, Method::kMultipoint);
+  sample_tick(10.0, 222.5, true);
+  clock_.advance(milliseconds(100));  // no sample since: older than the position time-out
+  expect_refused(AddPoint{15.0}, Result::kNackWrongState, /*tick=*/false);
+  sample_tick(10.0, 222.5, true);  // the sensor is back
+  EXPECT_EQ(send(AddPoint{15.0}).result, Result::kAck);
+  ASSERT_EQ(send(Abort{}).result, Result::kAck);
+
+  sample_tick();
+  clock_.advance(milliseconds(100));
+  expect_refused(SetZero{0.0}, Result::kNackWrongState, /*tick=*/false);
+  sample_tick();
+  EXPECT_EQ(send(SetZero{0.0}).result, Result::kAck);
+}
+
+TEST_F(Machine, PositionWithinTheTimeOutIsUsed) {
+  unlock();
+  sample_tick();
+  clock_.advance(milliseconds(40));  // younger than the default 50 ms
+  EXPECT_EQ(send(SetZero{0.0}).result, Result::kAck);
+}
+
 TEST_F(Machine, SetDirectionValues) {
   unlock();
   EXPECT_EQ(send(SetDirection{Direction::kCcw}).result, Result::kAck);

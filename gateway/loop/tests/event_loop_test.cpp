@@ -290,6 +290,9 @@ TEST(EventLoop, CallbackMayRemoveItselfAndSlotsAreReused) {
       p.r, EPOLLIN, [&](std::uint32_t) { ++calls; }, ec);
   ASSERT_FALSE(ec);
   EXPECT_NE(again, self) << "reused slot, new generation";
+  // The old id names the same slot: it must not reach the new entry.
+  EXPECT_EQ(loop.remove(self), std::errc::invalid_argument) << "stale id removed the new entry";
+  EXPECT_EQ(loop.modify_fd(self, EPOLLIN), std::errc::invalid_argument);
   ASSERT_FALSE(loop.run_once(1s));
   EXPECT_EQ(calls, 2);
 }

@@ -137,7 +137,7 @@ std::expected<Secret, std::string> load_secret_file(const std::string& path) {
   return secret;
 }
 
-std::uint32_t compute_key(const Secret& secret, std::uint32_t seed) noexcept {
+std::optional<std::uint32_t> try_compute_key(const Secret& secret, std::uint32_t seed) noexcept {
   const std::array<unsigned char, 4> message = {
       static_cast<unsigned char>(seed >> 24), static_cast<unsigned char>(seed >> 16),
       static_cast<unsigned char>(seed >> 8), static_cast<unsigned char>(seed)};
@@ -147,13 +147,17 @@ std::uint32_t compute_key(const Secret& secret, std::uint32_t seed) noexcept {
   if (HMAC(EVP_sha256(), key.data(), static_cast<int>(key.size()), message.data(), message.size(),
            mac.data(), &length) == nullptr ||
       length < 4) {
-    return 0;  // cannot happen with a working libcrypto; 0 is also never a valid seed
+    return std::nullopt;
   }
   const std::uint32_t k = static_cast<std::uint32_t>(mac[0]) << 24 |
                           static_cast<std::uint32_t>(mac[1]) << 16 |
                           static_cast<std::uint32_t>(mac[2]) << 8 | mac[3];
   OPENSSL_cleanse(mac.data(), mac.size());
   return k;
+}
+
+std::uint32_t compute_key(const Secret& secret, std::uint32_t seed) noexcept {
+  return try_compute_key(secret, seed).value_or(0);
 }
 
 }  // namespace agw::gateway

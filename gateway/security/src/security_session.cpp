@@ -25,7 +25,9 @@ std::string_view to_string(SecurityState state) noexcept {
 std::expected<std::uint32_t, std::error_code> SystemRandom::next_u32() noexcept {
   std::uint32_t value = 0;
   for (;;) {
-    const ssize_t n = ::getrandom(&value, sizeof value, 0);
+    // GRND_NONBLOCK: called on the event loop; before the kernel's pool is initialised (early
+    // boot) EAGAIN refuses the seed (NACK_BUSY, try again) instead of stalling every frame.
+    const ssize_t n = ::getrandom(&value, sizeof value, GRND_NONBLOCK);
     if (n == static_cast<ssize_t>(sizeof value)) return value;
     if (n < 0 && errno != EINTR)
       return std::unexpected(std::error_code(errno, std::system_category()));
@@ -103,9 +105,10 @@ std::expected<void, SecurityRefusal> SecuritySession::send_key(std::uint32_t key
   settle(now);
   if (locked_out_until_) return std::unexpected(SecurityRefusal::kLockedOut);
   if (unlocked_ || !seed_) return std::unexpected(SecurityRefusal::kNoSeed);
-  const std::uint32_t expected = compute_key(secret_, *seed_);
+  const std::optional<std::uint32_t> expected = try_compute_key(secret_, *seed_);
   seed_.reset();  // one key per seed, right or wrong
-  if (CRYPTO_memcmp(&expected, &key, sizeof key) == 0) {
+  // No HMAC (libcrypto failure): every key is wrong, never "0 matches 0".
+  if (expected && CRYPTO_memcmp(&*expected, &key, sizeof key) == 0) {
     unlocked_ = true;
     last_activity_ = now;
     failed_keys_ = 0;

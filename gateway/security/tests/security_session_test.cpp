@@ -3,6 +3,7 @@
 #include "gateway/security/security_session.hpp"
 
 #include <gtest/gtest.h>
+#include <openssl/evp.h>
 
 #include <set>
 
@@ -169,6 +170,21 @@ TEST_F(Session, RandomFailureIssuesNoSeed) {
   random_.fail = true;
   EXPECT_EQ(session_.request_seed().error(), SecurityRefusal::kRandomError);
   EXPECT_FALSE(session_.snapshot().outstanding_seed);
+}
+
+// A libcrypto that cannot compute the HMAC (here: no provider matches "fips=yes", as with a broken
+// OpenSSL configuration) must fail closed: compute_key() then gives 0, and 0 must not unlock.
+TEST_F(Session, BrokenLibcryptoNeverUnlocks) {
+  const std::uint32_t s = seed();
+  ASSERT_EQ(EVP_set_default_properties(nullptr, "fips=yes"), 1);
+  const std::uint32_t broken_key = compute_key(secret_, s);
+  const auto r = session_.send_key(broken_key);
+  ASSERT_EQ(EVP_set_default_properties(nullptr, ""), 1);
+  EXPECT_EQ(broken_key, 0u) << "precondition: the HMAC failed";
+  ASSERT_FALSE(r) << "unlocked by the key a failed HMAC gives";
+  EXPECT_EQ(r.error(), SecurityRefusal::kWrongKey);
+  EXPECT_EQ(session_.state(), SecurityState::kLocked);
+  unlock();  // libcrypto works again: the right key unlocks
 }
 
 TEST_F(Session, SnapshotDoesNotChangeState) {
