@@ -28,15 +28,18 @@ agw_add_gtest(agw_source_hw_alloc_test SOURCES tests/hw_source_alloc_test.cpp LI
 agw_add_benchmark(agw_source_hw_bench SOURCES tests/hw_bench.cpp LIBS agw_source_hw)
 
 # ---- the IIO code against a real kernel driver (max1363 on i2c-stub) in the user-mode Linux
-# guest of scripts/vcan-run; not a unit test (it boots a kernel, ~10 s), labelled "uml".
+# guest of scripts/vcan-run; not a unit test (it boots a kernel, ~10 s). Like every other test
+# that boots the guest: label "vcan" (scripts/test runs those serially, after the parallel unit
+# step, which excludes them), RUN_SERIAL, and registered only with AGW_VCAN_TESTS.
 add_executable(agw_source_hw_kernel_test tests/kernel/hw_kernel_test.cpp)
 target_link_libraries(agw_source_hw_kernel_test PRIVATE agw_source_hw GTest::gtest
                       GTest::gtest_main)
 # Not in sanitizer builds: ASan cannot map its shadow memory in the UML guest's address space
 # (it aborts at start); the same code runs under ASan/UBSan in the unit tests above.
-if(NOT AGW_SANITIZE)
+if(AGW_VCAN_TESTS AND NOT AGW_SANITIZE)
   add_test(NAME agw_source_hw_kernel_test
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/../../../scripts/vcan-run --mode uml --timeout 300
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/vcan-run --mode uml --timeout 300
                    -- $<TARGET_FILE:agw_source_hw_kernel_test>)
-  set_tests_properties(agw_source_hw_kernel_test PROPERTIES LABELS "uml;hw" TIMEOUT 360)
+  set_tests_properties(agw_source_hw_kernel_test PROPERTIES LABELS "vcan;uml;hw" RUN_SERIAL TRUE
+                       TIMEOUT 360)
 endif()
