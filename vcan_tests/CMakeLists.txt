@@ -24,6 +24,9 @@ set_tests_properties(agw_vcan_socketcan_test PROPERTIES LABELS vcan RUN_SERIAL T
 # Tools for the tests and for vcan_tests/tools/measure_facts.py.
 add_executable(agw_vcan_periodic_sender tools/periodic_sender.cpp)
 target_link_libraries(agw_vcan_periodic_sender PRIVATE agw_warnings CLI11::CLI11 fmt::fmt)
+# The benchmark's receiver: kernel timestamps of every frame, no I/O while receiving.
+add_executable(agw_vcan_rx_stamps tools/rx_stamps.cpp)
+target_link_libraries(agw_vcan_rx_stamps PRIVATE agw_warnings)
 # Sends a frame and SIGKILLs a process a given time later (test_kill_save.py).
 add_executable(agw_vcan_kill_after_send tools/kill_after_send.cpp)
 target_link_libraries(agw_vcan_kill_after_send PRIVATE agw_warnings)

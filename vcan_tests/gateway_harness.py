@@ -220,6 +220,21 @@ def toml_text(sections: dict[str, dict]) -> str:
     return "\n".join(out)
 
 
+# Sensor sample rate of the tests' sim scenarios (the built-in ones run at 10 kHz). In a UML
+# guest every syscall costs 50–250 µs (ptrace), so anything the gateway does per sample that
+# enters the kernel (a clock read) costs ~1 % of the vCPU per kHz; 2 kHz keeps the guest's one
+# vCPU free enough for the timing checks, and is plenty for every check (hall_mismatch_samples
+# = 4 → 2 ms, stuck 50 ms, ≤ 0.9° per sample at 1800 °/s). scripts/bench-vcan measures 10 kHz.
+TEST_SAMPLE_RATE_HZ = 2000.0
+
+
+def demo_scenario(log_dir: Path, name: str = "demo") -> Path:
+    """The built-in "demo" scenario (counter; turns, sweeps, stairs, repeated) at the test rate."""
+    p = Path(log_dir) / f"{name}.scenario.toml"
+    p.write_text(f'base = "demo"\nname = "{name}"\nsample_rate_hz = {TEST_SAMPLE_RATE_HZ}\n')
+    return p
+
+
 DEMO_KEY_HEX = (REPO / "gateway" / "deploy" / "demo.key").read_text().strip()
 
 
@@ -242,6 +257,7 @@ class TimingRecord:
     sample_mono_ns: int  # 0 = the frame carried no sample
     send_mono_ns: int
     send_real_ns: int
+    sample_t_s: float | None = None  # the sample's source time (t_s), when the record has it
 
     @property
     def sample_real_ns(self) -> int:
@@ -252,7 +268,8 @@ def read_timing(path: Path) -> list[TimingRecord]:
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     return [TimingRecord(int(r["sequence"]), int(r["alive"]), int(r["result"]),
-                         int(r["sample_mono_ns"]), int(r["send_mono_ns"]), int(r["send_real_ns"]))
+                         int(r["sample_mono_ns"]), int(r["send_mono_ns"]), int(r["send_real_ns"]),
+                         float(r["sample_t_s"]) if r.get("sample_t_s") not in (None, "") else None)
             for r in rows]
 
 
@@ -490,7 +507,7 @@ class MotionTruth:
     checked against `angle-calib simulate` by the tests): sample n is at t = n / rate. Same
     interface as Truth (rows, rate, t(), shaft(), velocity(), max_acceleration())."""
 
-    def __init__(self, motion: dict, rate: float = 10000.0, rows: int = 10**9):
+    def __init__(self, motion: dict, rate: float = TEST_SAMPLE_RATE_HZ, rows: int = 10**9):
         self.rate = float(rate)
         self.rows = rows
         self.start = float(motion.get("start_deg", 0.0))
@@ -734,13 +751,23 @@ def pair_with_records(frames: list[AngleFrame], records: Sequence[TimingRecord],
     return paired
 
 
-def truth_row(frame: AngleFrame, truth: Truth, epoch_ns: float, speed: float = 1.0) -> int | None:
-    """The truth row of the sample a frame carries, for a sample epoch (CLOCK_MONOTONIC ns of
-    the first row): row = (sample_mono − epoch)·speed·rate."""
+def truth_row(frame: AngleFrame, truth: Truth, epoch_ns: float | None, speed: float = 1.0) -> int | None:
+    """The truth row of the sample a frame carries: from the record's own source time t_s when
+    it has one (exact), else from a sample epoch (CLOCK_MONOTONIC ns of the first row):
+    row = (sample_mono − epoch)·speed·rate."""
     if frame.record is None or frame.record.sample_mono_ns <= 0:
         return None
-    i = int(round((frame.record.sample_mono_ns - epoch_ns) * 1e-9 * speed * truth.rate))
+    if frame.record.sample_t_s is not None and epoch_ns is not None and USE_RECORD_T_S:
+        i = int(round((frame.record.sample_t_s - truth.t0) * truth.rate))
+    elif epoch_ns is None:
+        return None
+    else:
+        i = int(round((frame.record.sample_mono_ns - epoch_ns) * 1e-9 * speed * truth.rate))
     return i if 0 <= i < truth.rows else None
+
+
+# Residuals use the record's t_s when it has one; the epoch estimate is then a cross-check.
+USE_RECORD_T_S = True
 
 
 EPOCH_COST_CAP_DEG = 20.0
@@ -762,10 +789,14 @@ def estimate_epoch(frames: Sequence[AngleFrame], truth: Truth, speed: float = 1.
     x0 = min(f.record.sample_mono_ns for f in usable)
     subset = usable[:: max(1, len(usable) // 300)]
 
+    def row(f, epoch):
+        i = int(round((f.record.sample_mono_ns - epoch) * 1e-9 * speed * truth.rate))
+        return i if 0 <= i < truth.rows else None
+
     def cost(epoch: float) -> float:
         res = []
         for f in subset:
-            i = truth_row(f, truth, epoch, speed)
+            i = row(f, epoch)
             if i is not None:
                 res.append(wrap180(f.angle - truth.shaft(i)))
         if len(res) < max(10, len(subset) // 2):
@@ -786,7 +817,21 @@ def estimate_epoch(frames: Sequence[AngleFrame], truth: Truth, speed: float = 1.
             c = cost(x0 - n * period_ns)
             if c < best_cost:
                 best_cost, best_n = c, n
-    return int(round(x0 - best_n * period_ns)), best_cost
+    epoch = int(round(x0 - best_n * period_ns))
+    # Cross-check with the record's own source time, when it has one: the estimate must map every
+    # frame's sample to its t_s within 1.5 samples (the estimate is good to about one sample:
+    # adjacent samples differ by the noise level at the holds that pin it; a larger difference
+    # means a wrong estimate or a pause of the gateway's simulated time).
+    off = [((f.record.sample_mono_ns - epoch) * 1e-9 * speed + truth.t0) - f.record.sample_t_s
+           for f in usable if f.record.sample_t_s is not None]
+    if off:
+        worst = max(abs(x) for x in off)
+        if worst > 1.5 / truth.rate:
+            raise AssertionError(
+                f"the estimated sample epoch disagrees with the records' sample_t_s by up to "
+                f"{worst * 1e3:.3f} ms ({sum(1 for x in off if abs(x) > 0.5 / truth.rate)} of "
+                f"{len(off)} frames; median {statistics.median(off) * 1e3:.3f} ms)")
+    return epoch, best_cost
 
 
 @dataclasses.dataclass

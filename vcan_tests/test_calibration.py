@@ -24,7 +24,8 @@ import vcan_harness as h
 
 # ---------------------------------------------------------------------------------------------
 # Scenarios (calib/io/DESIGN.md keys). The app-note sensor: magnet 45/50 mT (≈ 3.3° 2nd-harmonic
-# error), offsets +30/−20 mV, gain mismatch 3 %, β 1.5°, 0.5 mV noise, Hall 20° off, 10 kHz.
+# error), offsets +30/−20 mV, gain mismatch 3 %, β 1.5°, 0.5 mV noise, Hall 20° off; sampled at
+# g.TEST_SAMPLE_RATE_HZ (2 kHz, see there).
 
 # Evaluation motion: every kind of motion the values must follow — a hold (identifies the epoch),
 # constant speed, a sine sweep with reversals (speed ±720 °/s, continuous velocity at both ends),
@@ -98,9 +99,8 @@ VEL_MAX_ACCEL = 2000.0
 
 def sensor_scenario(name: str, motion: dict, extra: dict | None = None,
                     rate_hz: float | None = None) -> dict:
-    s = {"base": "app-note", "name": name, "motion": motion}
-    if rate_hz:
-        s["sample_rate_hz"] = rate_hz
+    s = {"base": "app-note", "name": name, "motion": motion,
+         "sample_rate_hz": rate_hz or g.TEST_SAMPLE_RATE_HZ}
     s.update(extra or {})
     return s
 
@@ -268,7 +268,7 @@ def run_eval(rx, log, name, store=None, replay_csv=None):
 
 def replay_file(log) -> tuple[Path, g.Truth]:
     if "replay" not in STATE:
-        scenario = sensor_scenario("eval-replay", EVAL_MOTION, rate_hz=2000.0)
+        scenario = sensor_scenario("eval-replay", EVAL_MOTION)
         csv = g.simulate(write_scenario(log, scenario), log / "eval-replay.csv")
         STATE["replay"] = (csv, g.Truth(csv))
     return STATE["replay"]

@@ -17,8 +17,6 @@ import gateway_harness as g
 import vcan_harness as h
 
 RUN_S = 10.0  # the window: "no gaps over 3 periods in 10 s"
-import os
-EXTRA = {"process": {"sched_priority": 50}} if os.environ.get("E2E_FIFO") else {}
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +25,7 @@ def run():
     log = h.log_dir_for("test_cyclic")
     db = g.dbc()
     with h.Candump(log, "vcan0") as dump, h.FrameCollector("vcan0") as rx:
-        with g.Gateway(log, settings={"sim": {"scenario": "demo"}, **EXTRA}) as gw:
+        with g.Gateway(log, settings={"sim": {"scenario": str(g.demo_scenario(log))}}) as gw:
             first = gw.wait_first_frame(rx)
             start = rx.mark() - 1
             client = g.CalClient(rx, gw.secret)

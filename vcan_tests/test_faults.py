@@ -32,7 +32,7 @@ def log():
 
 
 def scenario_file(log, name, motion, extra=None):
-    s = {"base": "app-note", "name": name, "motion": motion}
+    s = {"base": "app-note", "name": name, "motion": motion, "sample_rate_hz": g.TEST_SAMPLE_RATE_HZ}
     s.update(extra or {})
     p = log / f"{name}.scenario.toml"
     p.write_text(g.scenario_toml(s))
@@ -190,7 +190,7 @@ FAULT_LEN, FAULT_EVERY, FIRST_FAULT = 0.6, 1.6, 2.043
 FAULTS = [  # (fault table, flag, inherent detection delay in s, statuses allowed)
     ({"type": "radius-collapse", "scale": 0.3}, "RadiusOutOfRange", 0.001, {"FAULT"}),
     ({"type": "offset", "sin_v": 0.25, "cos_v": -0.2}, "OffsetDrift", 0.06, {"DEGRADED", "FAULT"}),
-    ({"type": "hall", "mode": "shifted", "latch": "both", "shift_deg": 180.0}, "HallMismatch", 0.002,
+    ({"type": "hall", "mode": "shifted", "latch": "both", "shift_deg": 180.0}, "HallMismatch", 0.003,
      {"DEGRADED", "FAULT"}),
     ({"type": "stuck-signal"}, "SignalStuck", 0.051, {"FAULT"}),
     ({"type": "diagnostic-band", "band": "low"}, "DiagnosticBand", 0.001, {"FAULT"}),
@@ -198,10 +198,10 @@ FAULTS = [  # (fault table, flag, inherent detection delay in s, statuses allowe
 ]
 # Offset step: the estimate follows a step a little slower than 1 − e^(−t/τ) (32 % after 57 ms
 # measured with τ = 0.1 s), and each channel is held against the 50 mV limit: steps of +250 /
-# −200 mV cross it in ≈ 40 ms; 60 ms allowed. (They keep the outputs inside 17–84 % of Vcc and
-# the radius inside 0.87–1.13: no other flag.) Stuck: the 50 ms stuck_timeout. Hall: 4 samples;
-# both latches 180° off, so that the quadrant disagrees all the time (90° off disagrees beyond the
-# 45° tolerance only on half of each quadrant).
+# −200 mV cross it in ≈ 40 ms; 60 ms allowed (they keep the outputs inside 17–84 % of Vcc and
+# the radius inside 0.87–1.13: no other flag). Stuck: the 50 ms stuck_timeout. Hall: 4 samples
+# (2 ms at 2 kHz), both latches 180° off, so that the quadrant disagrees all the time (90° off
+# disagrees beyond the 45° tolerance only on half of each quadrant).
 # A hold first, so that the sample epoch can be estimated (constant speed alone cannot tell a
 # time offset from a zero offset).
 FAULT_MOTION = {"start_deg": 0.0, "segments": [

@@ -53,7 +53,8 @@ def test_sigkill_during_save_never_leaves_a_broken_calibration():
     rng = random.Random(SEED)
     store = log / "calibration.json"
     scenario = log / "hold.scenario.toml"
-    scenario.write_text(g.scenario_toml({"base": "app-note", "name": "hold", "motion": HOLD}))
+    scenario.write_text(g.scenario_toml({"base": "app-note", "name": "hold", "motion": HOLD,
+                                         "sample_rate_hz": g.TEST_SAMPLE_RATE_HZ}))
     settings = {"sim": {"scenario": str(scenario)}}
     diag_id = g.dbc().id("Diagnostics")
     expected = None  # {"old": (gen, zero, dir), "new": (gen, zero, dir)} from the previous trial

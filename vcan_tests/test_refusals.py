@@ -35,7 +35,7 @@ def gw():
     h.require_vcan("vcan0")
     log = h.log_dir_for("test_refusals")
     with h.Candump(log, "vcan0") as dump, h.FrameCollector("vcan0") as rx:
-        with g.Gateway(log, settings={"sim": {"scenario": "demo"}}) as gateway:
+        with g.Gateway(log, settings={"sim": {"scenario": str(g.demo_scenario(log))}}) as gateway:
             first = gateway.wait_first_frame(rx)
             client = g.CalClient(rx, gateway.secret)
             yield dict(log=log, rx=rx, client=client, gw=gateway, first=first, dump=dump)

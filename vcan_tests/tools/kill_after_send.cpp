@@ -90,7 +90,8 @@ int main(int argc, char** argv) {
     if (rc != 0)
       std::fprintf(stdout, "error kill %s\n", std::strerror(errno));
     else
-      std::fprintf(stdout, "%lld %lld\n", static_cast<long long>(sent), static_cast<long long>(killed));
+      std::fprintf(stdout, "%lld %lld\n", static_cast<long long>(sent),
+                   static_cast<long long>(killed));
     std::fflush(stdout);
   }
   return 0;

@@ -3,9 +3,11 @@
 //
 // Every period it writes one classic frame: data[0..3] = sequence number, data[4..7] = low 32
 // bits of CLOCK_REALTIME in microseconds at the write (both little-endian), so a receiver can
-// compute the sender-to-receiver latency from its own receive timestamp. Absolute timerfd
-// deadlines: the schedule does not drift when a wake-up is late. At the end it prints one JSON
-// line to stdout: frames sent, write errors by errno, missed periods, and the wake-up lateness
+// compute the sender-to-receiver latency from its own receive timestamp. With --stamp deadline
+// data[4..7] is the period's scheduled time instead (CLOCK_REALTIME of the timer deadline): the
+// analogue of a gateway sample's due time, for the latency benchmark (scripts/bench-vcan). Absolute
+// timerfd deadlines: the schedule does not drift when a wake-up is late. At the end it prints one
+// JSON line to stdout: frames sent, write errors by errno, missed periods, and the wake-up lateness
 // (actual - scheduled, µs) p50/p99/max — the timer precision of the machine it runs on.
 #include <fmt/format.h>
 #include <linux/can.h>
@@ -55,6 +57,9 @@ int main(int argc, char** argv) {
   app.add_option("--id", id_text, "CAN id (hex with 0x, or decimal)");
   app.add_option("--period-us", period_us, "period in microseconds")->check(CLI::PositiveNumber);
   app.add_option("--count", count, "frames to send")->check(CLI::PositiveNumber);
+  std::string stamp = "write";
+  app.add_option("--stamp", stamp, "time in data[4..7]: write (default) or deadline")
+      ->check(CLI::IsMember({"write", "deadline"}));
   CLI11_PARSE(app, argc, argv);
   const auto can_id = static_cast<canid_t>(std::stoul(id_text, nullptr, 0));
 
@@ -105,7 +110,11 @@ int main(int argc, char** argv) {
     frame.can_id = can_id;
     frame.len = 8;
     const auto s = static_cast<std::uint32_t>(seq);
-    const auto t = static_cast<std::uint32_t>(now_ns(CLOCK_REALTIME) / 1000);
+    const std::int64_t real = now_ns(CLOCK_REALTIME);
+    const std::int64_t scheduled = start + (tick - 1) * period_ns;  // CLOCK_MONOTONIC
+    const std::int64_t stamp_ns =
+        stamp == "deadline" ? real - (now_ns(CLOCK_MONOTONIC) - scheduled) : real;
+    const auto t = static_cast<std::uint32_t>(stamp_ns / 1000);
     for (int i = 0; i < 4; ++i) {
       frame.data[i] = static_cast<std::uint8_t>(s >> (8 * i));
       frame.data[4 + i] = static_cast<std::uint8_t>(t >> (8 * i));
