@@ -43,6 +43,11 @@ target_compile_options(agw_warnings INTERFACE
   -Wimplicit-fallthrough -Wformat=2 -Wnull-dereference -Wcast-qual
   $<$<BOOL:${AGW_WERROR}>:-Werror>)
 target_include_directories(agw_warnings INTERFACE ${PROJECT_SOURCE_DIR})
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 at -O3 (Release) reports -Wrestrict inside libstdc++'s std::string operator+ and
+  # insert (GCC bug 105329, fixed in 13): a false positive in library code, not ours.
+  target_compile_options(agw_warnings INTERFACE -Wno-restrict)
+endif()
 
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   # Clang is used for the libFuzzer build only (scripts/fuzz). libstdc++ 12's <expected> is gated
@@ -86,7 +91,7 @@ function(agw_add_gtest name)
   endif()
 endfunction()
 
-# agw_add_benchmark(NAME SOURCES... LIBS ...) — a Google Benchmark executable (not a test).
+# agw_add_benchmark(NAME SOURCES... LIBS ...) — a Google Benchmark executable, plus a smoke test.
 function(agw_add_benchmark name)
   if(NOT AGW_BUILD_BENCHMARKS)
     return()
@@ -95,6 +100,10 @@ function(agw_add_benchmark name)
   add_executable(${name} ${B_SOURCES})
   target_link_libraries(${name} PRIVATE agw_warnings benchmark::benchmark ${B_LIBS})
   set_property(GLOBAL APPEND PROPERTY AGW_BENCHMARKS ${name})
+  # Smoke run (every case once, briefly): a benchmark that no longer runs fails the tests.
+  # Figures come from running the executable itself, never from this test.
+  add_test(NAME ${name}_smoke COMMAND ${name} --benchmark_min_time=0.001)
+  set_tests_properties(${name}_smoke PROPERTIES LABELS "bench" TIMEOUT 300)
 endfunction()
 
 add_subdirectory(calib)
