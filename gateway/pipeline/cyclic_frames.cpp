@@ -457,15 +457,22 @@ std::uint8_t CyclicFrameEncoder::encode(const AngleDataValues& v,
   begin(angle_, out);
   put_raw(angle_, a_.status, static_cast<std::uint64_t>(v.status), out);
   put_raw(angle_, a_.security_disabled, v.security_disabled ? 1u : 0u, out);
+  double turns = static_cast<double>(v.turns);
   if (v.angle_valid && std::isfinite(v.angle_deg)) {
     double deg = v.angle_deg;
-    // 359.996 rounds to 360.00, which is 0.00 on a circle (and above the DBC maximum).
-    if (deg > angle_max_deg_ + angle_step_deg_ / 2.0 || deg < 0.0) deg = 0.0;
+    // 359.996 rounds to 360.00 (above the DBC maximum): that is 0.00 of the next turn, so that
+    // 360·Turns + Angle stays the position.
+    if (deg > angle_max_deg_ + angle_step_deg_ / 2.0) {
+      deg = 0.0;
+      turns += 1.0;
+    } else if (deg < 0.0) {
+      deg = 0.0;
+    }
     put(angle_, a_.angle, deg, out);
   } else {
     put_raw(angle_, a_.angle, angle_sna_raw_, out);
   }
-  put(angle_, a_.turns, static_cast<double>(v.turns), out);
+  put(angle_, a_.turns, turns, out);
   put(angle_, a_.velocity, std::isfinite(v.velocity_dps) ? v.velocity_dps : 0.0, out);
   ++counters_.angle_frames;
   return finish(angle_, out);

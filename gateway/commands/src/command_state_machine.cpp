@@ -235,6 +235,7 @@ std::optional<Response> CommandStateMachine::on(const Finish&) {
   const auto code = Finish::kCode;
   if (auto refused = gate(true, true)) return respond(code, *refused);
   if (state_ != CalState::kCollecting) return respond(code, Result::kNackWrongState);
+  send_progress(true);  // the final counts (a point added since the last poll()) before FITTING
   start_fit();
   return respond(code, Result::kAck);
 }

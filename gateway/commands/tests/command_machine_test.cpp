@@ -342,6 +342,20 @@ TEST_F(Machine, MultipointPoints) {
   expect_refused(AddPoint{17.0}, Result::kNackWrongState, /*tick=*/false);
 }
 
+// FINISH right after ADD_POINT (no poll() in between): the final point count still goes out,
+// as a progress frame before FINISH's answer.
+TEST_F(Machine, FinishSendsTheFinalPointCountFirst) {
+  reach(CalState::kCollecting, Method::kMultipoint);
+  sample_tick(10.0, 222.5, true);
+  ASSERT_EQ(send(AddPoint{15.0}).result, Result::kAck);
+  const std::size_t mark = sink_.responses.size();
+  EXPECT_EQ(send(Finish{}).result, Result::kAck);
+  ASSERT_EQ(sink_.responses.size(), mark + 2);
+  const Response& p = sink_.responses[mark];
+  EXPECT_EQ(p.command, static_cast<std::uint8_t>(CommandCode::kCalibrationProgress));
+  EXPECT_EQ(std::get<ProgressPayload>(p.payload).points, 1);
+}
+
 TEST_F(Machine, PositionFromBeforeACalibrationChangeIsNotUsed) {
   unlock();
   EXPECT_EQ(send(SetDirection{Direction::kCcw}).result, Result::kAck);

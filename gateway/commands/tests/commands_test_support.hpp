@@ -136,7 +136,13 @@ class MachineFixture : public ::testing::Test {
     const std::size_t before = sink_.responses.size();
     machine_->handle(c);
     if (std::holds_alternative<Save>(c) && sink_.responses.size() == before) finish_jobs();
-    EXPECT_EQ(sink_.responses.size(), before + 1) << "exactly one response per command";
+    // Exactly one answer; unasked progress frames (e.g. FINISH's final counts) may precede it.
+    std::size_t answers = 0;
+    for (std::size_t i = before; i < sink_.responses.size(); ++i)
+      if (sink_.responses[i].command !=
+          static_cast<std::uint8_t>(CommandCode::kCalibrationProgress))
+        ++answers;
+    EXPECT_EQ(answers, 1u) << "exactly one response per command";
     return sink_.responses.empty() ? Response{} : sink_.responses.back();
   }
   void finish_jobs() {

@@ -60,7 +60,7 @@ TEST(CyclicFrames, AngleDataDecodesToTheValuesWritten) {
   EXPECT_EQ(decoded_raw(c, f, "AliveCounter"), 0u);
 }
 
-TEST(CyclicFrames, InvalidAngleIsSnaAndRoundingTo360IsZero) {
+TEST(CyclicFrames, InvalidAngleIsSnaAndRoundingTo360IsZeroOfTheNextTurn) {
   CyclicFrameEncoder e = test::project_encoder();
   const auto& c = e.angle_data_codec();
   protocol::CanFrame f;
@@ -71,11 +71,18 @@ TEST(CyclicFrames, InvalidAngleIsSnaAndRoundingTo360IsZero) {
   EXPECT_EQ(decoded_raw(c, f, "Angle"), 65535u);
   v.angle_valid = true;
   v.angle_deg = 359.996;
+  v.turns = 4;
   e.encode(v, f);
   EXPECT_EQ(decoded_raw(c, f, "Angle"), 0u);
+  EXPECT_EQ(decoded(c, f, "Turns"), 5.0) << "360·Turns + Angle must stay the position";
+  v.turns = -1;
+  e.encode(v, f);
+  EXPECT_EQ(decoded(c, f, "Turns"), 0.0);
   v.angle_deg = 359.994;
+  v.turns = 4;
   e.encode(v, f);
   EXPECT_NEAR(decoded(c, f, "Angle"), 359.99, 1e-9);
+  EXPECT_EQ(decoded(c, f, "Turns"), 4.0);
 }
 
 TEST(CyclicFrames, OutOfRangeValuesAreClampedAndCounted) {
