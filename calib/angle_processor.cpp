@@ -375,8 +375,11 @@ void AngleProcessor::solve_offset() noexcept {
   const double tr = cxx + cyy;
   const double lmin = 0.5 * (tr - std::sqrt((cxx - cyy) * (cxx - cyy) + 4.0 * cxy * cxy));
   const double det = cxx * cyy - cxy * cxy;
-  // Only with enough arc in the window (a half circle gives λmin ≈ 0.095·r²).
-  if (!(lmin >= 0.08 * mz && det > 0.0)) return;
+  // Only with about 3/4 of a circle in the window (a full circle gives λmin = r²/2, a half
+  // circle ≈ 0.095·r²): over shorter arcs an uncorrected amplitude mismatch or β (a
+  // MULTIPOINT-only calibration) biases the centre by tens of mV. The estimate holds its last
+  // value meanwhile (held steps, slow motion).
+  if (!(lmin >= 0.25 * mz && det > 0.0)) return;
   // Centre (a, b) on the (c, s) axes → raw volts: δcos = A_cos·a, δsin = A_sin·(b·cos β +
   // a·sin β) (the inverse of ElectricalCorrection::apply).
   const double ca = 0.5 * (dx * cyy - dy * cxy) / det;

@@ -13,7 +13,8 @@
 //   kOffsetDrift       online offset estimate − calibrated offset beyond offset_drift_limit_v;
 //                      the estimate is an exponentially weighted circle fit of the corrected
 //                      points (time constant offset_time_constant_s), updated only while the
-//                      recent samples span enough arc (the offset is unobservable at rest)
+//                      recent samples span about 3/4 of an electrical circle (the offset is
+//                      unobservable at rest; shorter arcs bias it)
 //   kHallMismatch      the Hall quadrant disagrees with the angle by more than
 //                      hall_tolerance_deg for hall_mismatch_samples samples in a row
 //   kSaturated         a single-ended output below rail_margin_fraction·Vcc or above

@@ -254,6 +254,21 @@ TEST(HealthFlags, NoFlagsOnHealthySensors) {
   }
 }
 
+TEST(HealthFlags, NoOffsetDriftFromHeldStepsWithDefaultElectricalParameters) {
+  // A MULTIPOINT-only calibration keeps the default electrical parameters: the app-note sensor's
+  // 3 % mismatch and β then make the normalised signal an ellipse, and a circle fit over the
+  // few short arcs of held steps puts its centre tens of mV off (0.08·r² of λmin, about half a
+  // circle, raised the flag in 99 % of such samples). The estimate needs ~3/4 of a circle.
+  const test::Run r = test::run("stairs");
+  Calibration defaults;
+  defaults.calibrated = true;
+  AngleProcessor p(defaults);
+  std::size_t drift = 0;
+  for (const Sample& s : r.samples)
+    drift += (p.process(s).flags & health::kOffsetDrift) != 0;
+  EXPECT_EQ(drift, 0u) << "of " << r.samples.size() << " samples";
+}
+
 TEST(HealthFlags, RadiusOutOfRange) {
   // AGC fault in [2, 4): amplitudes at 30 % < 60 %. Immediate, and gone right after.
   const FlagStats f = flag_stats("fault-radius-collapse", health::kRadiusOutOfRange, 2.0, 4.0, 2.0,
