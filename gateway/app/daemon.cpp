@@ -355,6 +355,11 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   if (c.security_enabled) {
     auto secret = load_secret_file(c.key_file);
     if (!secret) return std::unexpected(secret.error());
+    // Compute one key now: libcrypto loads its provider and configuration at the first HMAC
+    // (≈ 45 ms inside the UML guest), which must not stall the sample loop at the first SEND_KEY.
+    if (!try_compute_key(*secret, 0))
+      return std::unexpected(fmt::format(
+          "{}: libcrypto cannot compute HMAC-SHA256 (OpenSSL configuration?)", c.key_file));
     p->security.emplace(std::move(*secret), p->clock, p->random);
   } else {
     p->security.emplace(SecuritySession::disabled(p->clock, p->random));
