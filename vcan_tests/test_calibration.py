@@ -204,7 +204,8 @@ class Run:
 
 def check_values(run: Run, truth, epoch: int, label: str, max_deg: float,
                  p99_deg: float | None = None, vel_rel: float = VEL_REL_CAL,
-                 select=None, speed: float = 1.0, min_p99: float | None = None):
+                 select=None, speed: float = 1.0, min_p99: float | None = None,
+                 min_velocity_share: float = 0.5):
     """Angle, Turns (as the multi-turn position) and Velocity against the truth."""
     r = g.residuals(run.frames, truth, epoch, speed, select=select)
     g.report(run.log, f"{label}: {r.describe()}")
@@ -229,7 +230,8 @@ def check_values(run: Run, truth, epoch: int, label: str, max_deg: float,
         if abs(dv) > tol:
             bad.append((round(truth.t(i), 3), round(v, 1), f.velocity, round(tol, 1)))
     g.report(run.log, f"{label}: velocity checked in {checked} frames, {len(bad)} outside tolerance")
-    assert checked >= 0.5 * len(r.frames), f"{label}: velocity checked in only {checked} frames"
+    assert checked >= min_velocity_share * len(r.frames), (
+        f"{label}: velocity checked in only {checked} of {len(r.frames)} frames")
     assert not bad, f"{label}: velocity (t, truth, frame, tol) outside tolerance: {bad[:10]}"
     return r
 
@@ -575,8 +577,11 @@ def test_calibration_multipoint(bus, log):
     run2.sleep_until(stairs_end + 2.5)
     run2.stop()
     epoch2, _ = g.estimate_epoch(run2.frames, truth)
+    # From t = 0: the stairs' 18 moves of 0.1 s (9 s) leave the velocity checkable (acceleration
+    # bounded for 0.3 s) in only ≈ 40 % of the frames, the holds and turns around them.
     check_values(run2, truth, epoch2, "MULTIPOINT restarted", MULTIPOINT_MAX_DEG,
-                 vel_rel=MULTIPOINT_VEL_REL, select=lambda x, i: truth.t(i) >= 0.0)
+                 vel_rel=MULTIPOINT_VEL_REL, select=lambda x, i: truth.t(i) >= 0.0,
+                 min_velocity_share=0.3)
     assert set(run2.statuses()) == {"OK"}, run2.statuses()
 
 
