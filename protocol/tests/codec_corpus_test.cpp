@@ -18,6 +18,7 @@
 
 #include "protocol/codec.hpp"
 #include "protocol/dbc/parser.hpp"
+#include "protocol/tests/shared_corpus.hpp"
 
 namespace agw::protocol {
 namespace {
@@ -143,6 +144,7 @@ void check_file(const fs::path& expected_path, Tally& tally) {
 }
 
 TEST(CodecCorpus, DecodeEqualsCantools) {
+  AGW_SKIP_WITHOUT_SHARED_DIR();
   const fs::path dir = kCorpus / "cantools-expected";
   ASSERT_TRUE(fs::is_directory(dir)) << "the shared DBC corpus is missing: expected " << dir
                                      << " (AGW_SHARED_DIR). This test cannot run without it.";

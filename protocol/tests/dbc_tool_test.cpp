@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "protocol/tests/shared_corpus.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -264,6 +266,7 @@ TEST(DbcTool, DumpShowsTheLayout) {
   ASSERT_EQ(r.status, 0);
   EXPECT_NE(r.out.find("Layout when Command = 12"), std::string::npos);
   // Motorola: the worked example of can-facts.md (Temperature 0|12@0-: bits 0, 15..8, 23..21).
+  AGW_SKIP_WITHOUT_SHARED_DIR();
   r = run({"dump", (kCorpus / "cantools/motohawk.dbc").string(), "ExampleMessage"});
   ASSERT_EQ(r.status, 0) << r.err;
   // Keys follow the file order: A Temperature, B AverageRadius, C Enable.
@@ -277,6 +280,7 @@ TEST(DbcTool, CheckExitCodes) {
   ToolRun r = run({"check", "--strict", kGatewayDbc.string()});
   EXPECT_EQ(r.status, 0) << r.out << r.err;
   EXPECT_EQ(r.out, "") << "the gateway's DBC has no diagnostics in strict mode";
+  AGW_SKIP_WITHOUT_SHARED_DIR();
   const std::string c = (kCorpus / "cantools").string();
   // Ids out of range: cantools cannot load it; strict mode rejects it with file:line:col.
   r = run({"check", "--strict", c + "/issue_199.dbc"});
@@ -314,6 +318,7 @@ TEST(DbcTool, MalformedLinesAreReportedAndTheRestDecoded) {
 // cantools-expected via the tool: every frame as `ID#DATA` on stdin, --json out, compared like
 // codec_corpus_test (exact for integer results, 1e-9 relative otherwise, same frames refused).
 TEST(DbcTool, CorpusDecodeEqualsCantools) {
+  AGW_SKIP_WITHOUT_SHARED_DIR();
   const fs::path dir = kCorpus / "cantools-expected";
   ASSERT_TRUE(fs::is_directory(dir)) << "the shared DBC corpus is missing: " << dir;
   int files = 0;

@@ -1,3 +1,4 @@
+
 // Acceptance on the shared cantools corpus (issue 3, items 1 and 3): every file parses — in strict
 // mode where cantools loads it strictly, tolerant otherwise — and the messages agree with what
 // cantools reports (id, extended flag, length, name); parse → write → parse is the identity.
@@ -14,6 +15,7 @@
 
 #include "protocol/dbc/parser.hpp"
 #include "protocol/dbc/writer.hpp"
+#include "protocol/tests/shared_corpus.hpp"
 
 namespace agw::protocol::dbc {
 namespace {
@@ -55,6 +57,7 @@ nlohmann::json expected_for(const fs::path& file) {
 class Corpus : public ::testing::Test {
  protected:
   void SetUp() override {
+    AGW_SKIP_WITHOUT_SHARED_DIR();
     ASSERT_TRUE(fs::is_directory(kFiles))
         << "the shared DBC corpus is missing: expected " << kFiles
         << " (AGW_SHARED_DIR=" << AGW_SHARED_DIR << "); these acceptance tests need it";
