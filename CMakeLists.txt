@@ -91,6 +91,11 @@ function(agw_add_gtest name)
   endif()
 endfunction()
 
+# The allocation counter of the no-allocation tests: link it (LIBS agw_test_counting_new) into a
+# test binary of its own, it replaces the global operator new of that binary.
+add_library(agw_test_counting_new OBJECT calib/tests/counting_new.cpp)
+target_link_libraries(agw_test_counting_new PRIVATE agw_warnings)
+
 # agw_add_benchmark(NAME SOURCES... LIBS ...) — a Google Benchmark executable, plus a smoke test.
 function(agw_add_benchmark name)
   if(NOT AGW_BUILD_BENCHMARKS)

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "calib/io/text_file.hpp"
+#include "calib/io/toml_type_name.hpp"
 #include "calib/sim/scenarios.hpp"
 
 namespace agw::calib::io {
@@ -24,32 +25,6 @@ namespace {
 using namespace agw::calib::sim;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::string_view type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a floating-point number";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
-}
 
 template <class E>
 struct Choice {
@@ -121,7 +96,7 @@ class ScenarioReader {
         v = static_cast<double>(i->get());
       } else {
         return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected a number, found {}", path, type_name(n)));
+                    fmt::format("{}: expected a number, found {}", path, toml_type_name(n)));
       }
       if (!std::isfinite(v))
         return fail(IoErrc::kOutOfRange, n.source(), fmt::format("{}: must be finite", path));
@@ -145,7 +120,7 @@ class ScenarioReader {
       const auto* i = n.as_integer();
       if (i == nullptr)
         return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected an integer, found {}", path, type_name(n)));
+                    fmt::format("{}: expected an integer, found {}", path, toml_type_name(n)));
       if (i->get() < lo || i->get() > hi)
         return fail(IoErrc::kOutOfRange, n.source(),
                     fmt::format("{}: {} is out of range [{}, {}]", path, i->get(), lo, hi));
@@ -158,7 +133,7 @@ class ScenarioReader {
       const auto* b = n.as_boolean();
       if (b == nullptr)
         return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected true or false, found {}", path, type_name(n)));
+                    fmt::format("{}: expected true or false, found {}", path, toml_type_name(n)));
       out = b->get();
       return true;
     };
@@ -168,7 +143,7 @@ class ScenarioReader {
       const auto* s = n.as_string();
       if (s == nullptr)
         return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected a string, found {}", path, type_name(n)));
+                    fmt::format("{}: expected a string, found {}", path, toml_type_name(n)));
       out = s->get();
       return true;
     };
@@ -197,7 +172,7 @@ class ScenarioReader {
     const auto* t = n.as_table();
     if (t == nullptr)
       fail(IoErrc::kWrongType, n.source(),
-           fmt::format("{}: expected a table, found {}", path, type_name(n)));
+           fmt::format("{}: expected a table, found {}", path, toml_type_name(n)));
     return t;
   }
 
@@ -236,7 +211,7 @@ class ScenarioReader {
       if (a == nullptr)
         return fail(IoErrc::kWrongType, n.source(),
                     fmt::format("{}: expected an array of tables ([[{}]]), found {}", path, path,
-                                type_name(n)));
+                                toml_type_name(n)));
       for (std::size_t i = 0; i < a->size(); ++i) {
         const std::string sub = fmt::format("{}[{}]", path, i);
         const auto* t = as_table((*a)[i], sub);

@@ -14,5 +14,5 @@ agw_add_gtest(agw_calib_accuracy_tests
   LABELS calib)
 agw_add_gtest(agw_calib_alloc_tests
   SOURCES no_alloc_test.cpp
-  LIBS agw_calib agw_calib_sim
+  LIBS agw_calib agw_calib_sim agw_test_counting_new
   LABELS calib)

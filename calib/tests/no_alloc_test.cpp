@@ -2,41 +2,12 @@
 // run with a global operator new that counts (separate binary, so nothing else is affected).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <cstdint>
 
 #include "calib/angle_processor.hpp"
 #include "calib/calibrate.hpp"
+#include "calib/tests/counting_new.hpp"
 #include "calib/tests/support.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-// The replacements below pair malloc/free on purpose; GCC cannot see that across inlining.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace agw::calib {
 namespace {
@@ -52,34 +23,36 @@ TEST(NoAllocation, RunTimePathAndSwap) {
 
   AngleProcessor p(harmonic);
   AngleProcessor q(table);
-  const long before = g_allocations.load();
+  const std::uint64_t before = agw::test::new_calls();
   double sink = 0.0;
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     if (i % 5000 == 0) p.set_calibration((i / 5000) % 2 ? table : harmonic);
     sink += p.process(r.samples[i]).angle_deg;
     sink += q.process_reference(r.samples[i]).angle_deg;
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(agw::test::new_calls() - before, 0u);
   EXPECT_TRUE(std::isfinite(sink));
 }
 
 TEST(NoAllocation, CounterIsLive) {
   // The test above cannot pass vacuously: the counting operator new is in use.
-  const long before = g_allocations.load();
-  auto* v = new std::vector<int>(100);
-  delete v;
-  EXPECT_GE(g_allocations.load() - before, 2);
+  const std::uint64_t before = agw::test::new_calls();
+  // A call, not a new-expression: the compiler may elide those (it does for new std::vector
+  // once the replacement is in another translation unit).
+  void* canary = ::operator new(16);
+  EXPECT_EQ(agw::test::new_calls() - before, 1u);
+  ::operator delete(canary);
 }
 
 TEST(NoAllocation, EstimatorsDoNotAllocatePerSample) {
   // The fits use fixed-size storage: no allocation at all, whatever the record length.
   const test::Run r = test::run("app-note");
-  const long before = g_allocations.load();
+  const std::uint64_t before = agw::test::new_calls();
   const auto e = EllipseFit().fit(r.samples);
   const auto h = HarmonicFit().fit(r.samples, e->params, {});
   const auto t = MultipointTableBuilder().fit(r.samples, e->params, {}, 72);
   const auto m = MinMaxEstimator().fit(r.samples);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(agw::test::new_calls() - before, 0u);
   EXPECT_TRUE(h.has_value() && t.has_value() && m.has_value());
 }
 

@@ -11,34 +11,11 @@
 #include <sstream>
 #include <utility>
 
+#include "calib/io/toml_type_name.hpp"
 #include "calib/sim/scenarios.hpp"
 
 namespace agw::gateway {
 namespace {
-
-std::string_view type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a floating-point number";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-    case toml::node_type::time:
-    case toml::node_type::date_time:
-      return "a date/time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
-}
 
 class Reader {
  public:
@@ -61,7 +38,8 @@ class Reader {
     return false;
   }
   bool wrong_type(const toml::node& n, const std::string& path, std::string_view expected) {
-    return fail(n.source(), fmt::format("{}: expected {}, found {}", path, expected, type_name(n)));
+    return fail(n.source(), fmt::format("{}: expected {}, found {}", path, expected,
+                                        calib::io::toml_type_name(n)));
   }
 
   bool fields(const toml::node& n, const std::string& path, std::initializer_list<Field> known) {

@@ -17,9 +17,10 @@ agw_add_gtest(agw_gateway_can_test
 # Tests on a real vcan interface: one CTest test per executable, run through scripts/vcan-run
 # (host vcan, or a user-mode Linux guest). They need to create interfaces and qdiscs
 # (CAP_NET_ADMIN; guest root in UML).
-add_executable(can_socket_vcan_test tests/can_socket_vcan_test.cpp tests/counting_allocator.cpp)
+add_executable(can_socket_vcan_test tests/can_socket_vcan_test.cpp)
 target_link_libraries(can_socket_vcan_test PRIVATE agw_warnings agw_gateway_can
-                      agw_gateway_loop GTest::gtest GTest::gtest_main Threads::Threads)
+                      agw_gateway_loop agw_test_counting_new GTest::gtest GTest::gtest_main
+                      Threads::Threads)
 if(AGW_VCAN_TESTS)
   add_test(NAME can_socket_vcan
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/vcan-run --timeout 300 --

@@ -26,8 +26,8 @@ agw_add_gtest(agw_gateway_calib_engine_tests
 
 # Own binary: it replaces the global operator new to count allocations.
 agw_add_gtest(agw_gateway_sampling_alloc_tests
-  SOURCES tests/sampling_path_alloc_test.cpp tests/counting_new.cpp
-  LIBS agw_gateway_calib_engine OpenSSL::Crypto)
+  SOURCES tests/sampling_path_alloc_test.cpp
+  LIBS agw_gateway_calib_engine OpenSSL::Crypto agw_test_counting_new)
 
 agw_add_benchmark(agw_gateway_handover_bench
   SOURCES bench/handover_bench.cpp

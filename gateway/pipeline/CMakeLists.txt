@@ -15,5 +15,6 @@ agw_add_gtest(agw_gateway_pipeline_test
   LIBS agw_gateway_pipeline agw_source_sim agw_calib_sim agw_dbc)
 # Its own executable: it replaces the global operator new.
 agw_add_gtest(agw_gateway_pipeline_alloc_test
-  SOURCES tests/pipeline_alloc_test.cpp tests/counting_new.cpp
-  LIBS agw_gateway_pipeline agw_gateway_calib_engine agw_source_sim agw_calib_sim agw_dbc)
+  SOURCES tests/pipeline_alloc_test.cpp
+  LIBS agw_gateway_pipeline agw_gateway_calib_engine agw_source_sim agw_calib_sim agw_dbc
+       agw_test_counting_new)

@@ -6,5 +6,5 @@ agw_add_gtest(agw_calib_sim_tests
 # Separate binary: it replaces the global operator new to count allocations.
 agw_add_gtest(agw_calib_sim_alloc_tests
   SOURCES no_alloc_test.cpp
-  LIBS agw_calib_sim
+  LIBS agw_calib_sim agw_test_counting_new
   LABELS calib)

@@ -26,13 +26,12 @@
 #include <thread>
 #include <vector>
 
+#include "calib/tests/counting_new.hpp"
 #include "gateway/can/can_error.hpp"
 #include "gateway/can/can_probe.hpp"
 #include "gateway/can/can_socket.hpp"
 #include "gateway/can/interface_monitor.hpp"
 #include "gateway/loop/event_loop.hpp"
-
-#include "counting_allocator.hpp"
 
 namespace agw::gateway::can {
 namespace {
@@ -816,7 +815,7 @@ TEST(CanSocketVcan, SendAndReceiveDoNotAllocate) {
     std::this_thread::sleep_for(1ms);
 
   std::uint64_t sent = 0, probe_rx = 0, gw_rx = 0;
-  const std::uint64_t before = testing::allocation_count();
+  const std::uint64_t before = agw::test::new_calls();
   for (std::uint32_t i = 1; i <= 1000; ++i) {
     sent += gw.send(counter_frame(0x190, i)) == SendResult::sent;
     probe_rx += probe.receive(got, t, 1s, ec);
@@ -828,7 +827,7 @@ TEST(CanSocketVcan, SendAndReceiveDoNotAllocate) {
       }
     }
   }
-  const std::uint64_t after = testing::allocation_count();
+  const std::uint64_t after = agw::test::new_calls();
   EXPECT_EQ(after - before, 0u) << "allocations in 1000 × (send, receive)";
   EXPECT_EQ(sent, 1000u);
   EXPECT_EQ(probe_rx, 1000u);

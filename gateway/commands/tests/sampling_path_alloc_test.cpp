@@ -1,17 +1,14 @@
 // The sampling-thread calls (take_calibration, observe → CalibCoreEngine::feed) allocate nothing:
-// a counting global operator new in this test binary checks 10 000 samples after warm-up, while
-// a collection runs and while a new calibration is switched in.
+// a counting global operator new in this test binary (agw_test_counting_new) checks 10 000 samples
+// after warm-up, while a collection runs and while a new calibration is switched in.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
+#include <cstdint>
 
+#include "calib/tests/counting_new.hpp"
 #include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/tests/commands_test_support.hpp"
-
-// In its own translation unit (counting_new.cpp), so that the compiler does not see
-// malloc-based new next to the free-based delete (-Wmismatched-new-delete).
-extern std::atomic<long> g_allocations;
 
 namespace agw::gateway {
 namespace {
@@ -30,10 +27,10 @@ calib::Sample sample(int i) {
 }
 
 TEST(SamplingPath, CounterCounts) {
-  const long before = g_allocations.load();
+  const std::uint64_t before = agw::test::new_calls();
   auto* volatile p = new int(1);
   delete p;
-  EXPECT_EQ(g_allocations.load() - before, 1) << "the counting operator new is not in use";
+  EXPECT_EQ(agw::test::new_calls() - before, 1u) << "the counting operator new is not in use";
 }
 
 TEST(SamplingPath, NoAllocationPerSample) {
@@ -54,20 +51,20 @@ TEST(SamplingPath, NoAllocationPerSample) {
     (void)machine.take_calibration();
     machine.observe(sample(i), 0.0, 0.0, true);
   }
-  const long before = g_allocations.load();
+  std::uint64_t sampling = 0;  // operator new calls on the sampling side
   long swaps = 0;
   for (int i = 1000; i < 11000; ++i) {
     if (i == 6000) {  // a calibration change arrives in the middle (control side, may allocate)
-      const long mark = g_allocations.load();
       machine.handle(Abort{});
       machine.handle(SetDirection{Direction::kCw});
       machine.handle(ReadParameter{0});
-      g_allocations = mark;
     }
+    const std::uint64_t before = agw::test::new_calls();
     if (machine.take_calibration() != nullptr) ++swaps;
     machine.observe(sample(i), 0.0, 0.0, true);
+    sampling += agw::test::new_calls() - before;
   }
-  EXPECT_EQ(g_allocations.load() - before, 0) << "allocations on the sampling path";
+  EXPECT_EQ(sampling, 0u) << "allocations on the sampling path";
   EXPECT_GT(engine.stride(), 1u) << "the test must cover the decimation";
   EXPECT_EQ(swaps, 1) << "the new calibration must have been switched in once";
 }

@@ -12,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-#include "counting_allocator.hpp"
+#include "calib/tests/counting_new.hpp"
 
 namespace agw::gateway::loop {
 namespace {
@@ -438,9 +438,9 @@ TEST(EventLoop, DispatchDoesNotAllocate) {
   ASSERT_FALSE(loop.handle_signals({SIGUSR1}, [&](int) {}));
   ASSERT_EQ(::raise(SIGUSR1), 0);
 
-  const std::uint64_t before = testing::allocation_count();
+  const std::uint64_t before = agw::test::new_calls();
   const std::error_code run_ec = loop.run();
-  const std::uint64_t after = testing::allocation_count();
+  const std::uint64_t after = agw::test::new_calls();
   ASSERT_FALSE(run_ec);
   EXPECT_EQ(after - before, 0u) << "allocations while dispatching timers, fds and signals";
   EXPECT_EQ(ticks, 50u);

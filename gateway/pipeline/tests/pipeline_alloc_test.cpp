@@ -11,13 +11,13 @@
 #include <filesystem>
 
 #include "calib/sim/scenarios.hpp"
+#include "calib/tests/counting_new.hpp"
 #include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/command_frames.hpp"
 #include "gateway/commands/command_state_machine.hpp"
 #include "gateway/commands/job_runner.hpp"
 #include "gateway/pipeline/pipeline.hpp"
 #include "gateway/pipeline/response_queue.hpp"
-#include "gateway/pipeline/tests/counting_new.hpp"
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "gateway/security/security_session.hpp"
 #include "gateway/source/sim/sim_source.hpp"
@@ -90,14 +90,14 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   run_ticks(100);
 
   // The counting operator new is in this binary (else the test could not fail).
-  const std::uint64_t probe = test::new_calls();
+  const std::uint64_t probe = agw::test::new_calls();
   void* canary = ::operator new(16);  // a call, not a new-expression: never elided
-  EXPECT_EQ(test::new_calls(), probe + 1);
+  EXPECT_EQ(agw::test::new_calls(), probe + 1);
   ::operator delete(canary);
 
   const std::uint64_t frames_before = tx.count;
   const std::uint64_t samples_before = pipeline.counters().samples;
-  const std::uint64_t news_before = test::new_calls();
+  const std::uint64_t news_before = agw::test::new_calls();
   for (int block = 0; block < 10; ++block) {
     run_ticks(500);
     dispatch_frame(*codec, machine, command({10, static_cast<std::uint8_t>(block % 8)}));
@@ -106,7 +106,7 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
     run_ticks(500);
     dispatch_frame(*codec, machine, command({2}));  // ABORT
   }
-  const std::uint64_t news = test::new_calls() - news_before;
+  const std::uint64_t news = agw::test::new_calls() - news_before;
   const std::uint64_t frames_sent = tx.count - frames_before;
   const std::uint64_t samples = pipeline.counters().samples - samples_before;
 

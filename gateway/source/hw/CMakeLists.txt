@@ -23,7 +23,8 @@ agw_add_gtest(agw_source_hw_test
           tests/hw_source_gpio_test.cpp tests/gpiod_chip_test.cpp
   LIBS agw_source_hw)
 # Its own executable: it replaces the global operator new.
-agw_add_gtest(agw_source_hw_alloc_test SOURCES tests/hw_source_alloc_test.cpp LIBS agw_source_hw)
+agw_add_gtest(agw_source_hw_alloc_test SOURCES tests/hw_source_alloc_test.cpp
+  LIBS agw_source_hw agw_test_counting_new)
 
 agw_add_benchmark(agw_source_hw_bench SOURCES tests/hw_bench.cpp LIBS agw_source_hw)
 

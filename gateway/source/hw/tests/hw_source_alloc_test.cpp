@@ -1,63 +1,25 @@
 // The per-sample path does not allocate: 10 000 samples with Q0/Q1 edges and a TURNS PWM merged
-// in, counted by a replaced global operator new around every read() call after warm-up.
+// in, counted by the replaced global operator new (agw_test_counting_new) around every read() call
+// after warm-up.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <cstdint>
+#include <vector>
 
+#include "calib/tests/counting_new.hpp"
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<std::size_t> g_allocations{0};
-
-void* counted_alloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t n) {
-  return counted_alloc(n);
-}
-void* operator new[](std::size_t n) {
-  return counted_alloc(n);
-}
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return counted_alloc(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace agw::gateway::hw::test {
 namespace {
 
 TEST(HwSourceAlloc, TheCounterCounts) {
   // Without this the test below could pass because nothing is counted.
-  g_allocations = 0;
-  g_counting = true;
-  auto* p = new std::vector<int>(100);
-  g_counting = false;
-  delete p;
-  EXPECT_EQ(g_allocations.load(), 2u);  // the vector object and its storage
-  g_allocations = 0;
+  const std::uint64_t before = agw::test::new_calls();
+  void* canary = ::operator new(16);  // a call, not a new-expression: never elided
+  const std::uint64_t counted = agw::test::new_calls() - before;
+  ::operator delete(canary);
+  EXPECT_EQ(counted, 1u);
 }
 
 TEST(HwSourceAlloc, NoAllocationPerSample) {
@@ -74,6 +36,7 @@ TEST(HwSourceAlloc, NoAllocationPerSample) {
   const TurnsPwmConfig pwm;
   std::vector<calib::Sample> out(64);
   std::size_t counted_samples = 0, with_count = 0;
+  std::uint64_t allocations = 0;  // inside read() after the warm-up block
   for (int b = 0; b < kBlocks; ++b) {
     const std::int64_t t0 = base + static_cast<std::int64_t>(b) * kBlock * kMs;
     for (int k = 0; k < kBlock; ++k)
@@ -87,9 +50,9 @@ TEST(HwSourceAlloc, NoAllocationPerSample) {
     rig.gpio.edge(kQ0Line, t0 + 17 * kMs, b % 2 == 0);
     const std::int64_t now = t0 + kBlock * kMs;
 
-    if (b > 0) g_counting = true;
+    const std::uint64_t before = agw::test::new_calls();
     auto n = src.read(out, now);
-    g_counting = false;
+    if (b > 0) allocations += agw::test::new_calls() - before;
     ASSERT_TRUE(n.has_value()) << n.error().message();
     ASSERT_EQ(*n, static_cast<std::size_t>(kBlock));
     if (b > 0) {
@@ -99,7 +62,7 @@ TEST(HwSourceAlloc, NoAllocationPerSample) {
     }
   }
   EXPECT_EQ(counted_samples, 10'000u);
-  EXPECT_EQ(g_allocations.load(), 0u) << "allocations in read() over 10 000 samples";
+  EXPECT_EQ(allocations, 0u) << "allocations in read() over 10 000 samples";
   // The work was real: the decoder published counts for most samples (each count change costs
   // about a window, 3 ms of 50).
   EXPECT_GT(with_count, 9'000u);

@@ -1,5 +1,5 @@
 // Replacement global operator new/delete that count calls (counting_new.hpp).
-#include "gateway/pipeline/tests/counting_new.hpp"
+#include "calib/tests/counting_new.hpp"
 
 #include <atomic>
 #include <cstdlib>
@@ -21,11 +21,11 @@ void* allocate_aligned(std::size_t n, std::align_val_t a) {
 }
 }  // namespace
 
-namespace agw::gateway::test {
+namespace agw::test {
 std::uint64_t new_calls() noexcept {
   return g_new_calls.load();
 }
-}  // namespace agw::gateway::test
+}  // namespace agw::test
 
 void* operator new(std::size_t n) {
   return allocate(n);
