@@ -193,7 +193,8 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   const bool finite = std::isfinite(raw[0] + raw[1] + raw[2] + raw[3] + s.t_s);
   const bool sat = lo <= rail_lo_v_ || hi >= rail_hi_v_;
   const bool diag = lo < diag_lo_v_ || hi > diag_hi_v_;
-  const bool same = has_last_raw_ && moved <= config_.stuck_epsilon_v;
+  // A non-finite output breaks a run (std::max would drop a NaN in its second argument).
+  const bool same = finite && has_last_raw_ && moved <= config_.stuck_epsilon_v;
   if (sat) {
     flags |= health::kSaturated;
   } else if (diag) {
@@ -210,7 +211,7 @@ AngleOutput AngleProcessor::run(const Sample& s) noexcept {
   }
   last_raw_ = raw;
   last_raw_t_ = s.t_s;
-  has_last_raw_ = true;
+  has_last_raw_ = finite;  // never compare against a NaN
 
   // --- electrical correction and radius ----------------------------------------------------
   const CorrectedPoint p = electrical_.apply(s.sin_diff(), s.cos_diff());

@@ -757,17 +757,13 @@ def truth_row(frame: AngleFrame, truth: Truth, epoch_ns: float | None, speed: fl
     row = (sample_mono − epoch)·speed·rate."""
     if frame.record is None or frame.record.sample_mono_ns <= 0:
         return None
-    if frame.record.sample_t_s is not None and epoch_ns is not None and USE_RECORD_T_S:
+    if frame.record.sample_t_s is not None:
         i = int(round((frame.record.sample_t_s - truth.t0) * truth.rate))
     elif epoch_ns is None:
         return None
     else:
         i = int(round((frame.record.sample_mono_ns - epoch_ns) * 1e-9 * speed * truth.rate))
     return i if 0 <= i < truth.rows else None
-
-
-# Residuals use the record's t_s when it has one; the epoch estimate is then a cross-check.
-USE_RECORD_T_S = True
 
 
 EPOCH_COST_CAP_DEG = 20.0

@@ -343,7 +343,7 @@ def calibrate(run: Run, method: str, revolutions: int, points=None) -> dict:
         added = points(run)
         r = c.command("FINISH")
         assert (r.result, r.cal_state) == ("ACK", "FITTING"), r
-    result_frames = run.rx.wait_for(
+    run.rx.wait_for(  # raises on time-out
         lambda m: m.arbitration_id == c.rsp_id and m.data[0] == 241, timeout=60, since=mark,
         what="CALIBRATION_RESULT")
     time.sleep(0.3)  # the rest of the result frames
@@ -357,7 +357,6 @@ def calibrate(run: Run, method: str, revolutions: int, points=None) -> dict:
              f"({progress[0]['Progress'] if progress else '-'}% … "
              f"{progress[-1]['Progress'] if progress else '-'}%), result: "
              + ", ".join(f"{k} {v:.4g}" for k, v in figures.items()))
-    assert result_frames is not None
     assert all(x.result == "ACK" for x in results), [x for x in results if x.result != "ACK"]
     assert results[-1].cal_state == "FITTED", results[-1]
     assert len(figures) == len(results), "a figure was sent twice"

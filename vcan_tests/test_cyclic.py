@@ -11,6 +11,8 @@ import math
 import subprocess
 import time
 
+from collections import Counter
+
 import pytest
 
 import gateway_harness as g
@@ -125,7 +127,13 @@ def test_commands_were_answered(run):
 def test_candump_log_decodes_the_same_with_dbc_tool_and_canmatrix(run):
     summary = g.compare_candump_decoders(run["candump_path"])
     g.report(run["log"], f"candump -L log: {summary}")
-    assert summary["frames"] == len(run["candump"])
+    # The log is the bus: every frame the independent python-can client received after the first
+    # AngleData frame is in the candump log, byte for byte (candump ran before and after it).
+    logged = Counter((f.can_id, f.data) for f in run["candump"])
+    seen = Counter((m.arbitration_id, bytes(m.data)) for m in run["msgs"])
+    missing = seen - logged
+    assert not missing, f"{sum(missing.values())} frames python-can received are not in the log"
+    assert summary["frames"] >= sum(seen.values())
     assert summary["by_name"].get("AngleData", 0) >= 900
     assert summary["by_name"].get("Diagnostics", 0) >= 90
     assert summary["by_name"].get("CalCommand", 0) == 3 and summary["by_name"].get("CalResponse", 0) == 3

@@ -9,6 +9,7 @@ import os
 import signal
 import statistics
 import time
+from pathlib import Path
 
 import pytest
 
@@ -142,6 +143,7 @@ def test_saturated_tx_queue_sets_tx_overflow_and_recovers(log):
         # vcan never blocks by itself (noqueue): a token bucket of ~780 frames/s (16-byte skbs)
         # and a 10-frame queue, flooded by cangen (at the observers' nice value; -x: no local
         # loopback, so the receivers here do not drown in the flood).
+        qlen = Path("/sys/class/net/vcan0/tx_queue_len").read_text().strip()
         ip("link", "set", "dev", "vcan0", "txqueuelen", "10")
         h.run(["tc", "qdisc", "add", "dev", "vcan0", "root", "tbf", "rate", "100kbit", "burst",
                "1600", "limit", "160"])
@@ -160,7 +162,7 @@ def test_saturated_tx_queue_sets_tx_overflow_and_recovers(log):
             angle_during = len(angle_times(rx, mark))
         finally:
             h.run(["tc", "qdisc", "del", "dev", "vcan0", "root"], check=False)
-            h.run(["ip", "link", "set", "dev", "vcan0", "txqueuelen", "10"], check=False)
+            h.run(["ip", "link", "set", "dev", "vcan0", "txqueuelen", qlen], check=False)
         time.sleep(1.5)
         after = [(m.timestamp, v["TxOverflow"]) for m, v in diag_values(rx) if m.timestamp > t_end]
         flagged = [m.timestamp for m, v in during if v["TxOverflow"]]
@@ -279,7 +281,7 @@ def test_sensor_faults_raise_their_flag_within_one_cycle(log):
         inside = [x[2] for x in angle_t if x[1] is not None and ts + delay + 0.002 <= x[1] < te]
         bad = [x.status for x in inside if x.status not in statuses]
         assert inside and not bad, f"{flag}: statuses during the fault {set(x.status for x in inside)}"
-        if "FAULT" in statuses and statuses == {"FAULT"}:
+        if statuses == {"FAULT"}:
             assert all(x.angle is None for x in inside), f"{flag}: Angle not SNA during the fault"
         # Recovery: no flag in the frames 0.5 s after the fault until the next one.
         calm = [d for d in diags if te + 0.5 <= d[1] < te + FAULT_EVERY - FAULT_LEN - 0.05 and d[2]]

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 
 #include "calib/angle_processor.hpp"
 #include "calib/calibrate.hpp"
@@ -267,6 +268,26 @@ TEST(HealthFlags, NoOffsetDriftFromHeldStepsWithDefaultElectricalParameters) {
   for (const Sample& s : r.samples)
     drift += (p.process(s).flags & health::kOffsetDrift) != 0;
   EXPECT_EQ(drift, 0u) << "of " << r.samples.size() << " samples";
+}
+
+TEST(HealthFlags, ANonFiniteOutputBreaksAStuckRun) {
+  // 40 ms unchanged, one sample with a NaN in sin_n (any channel), 40 ms unchanged again: two
+  // runs shorter than the 50 ms stuck_timeout, so no SignalStuck.
+  for (int channel = 0; channel < 4; ++channel) {
+    AngleProcessor p(app_note_calibration());
+    const Sample s = test::exact_sample(30.0, app_note_calibration().electrical);
+    std::uint32_t seen = 0;
+    for (int i = 0; i < 81; ++i) {
+      Sample x = s;
+      x.t_s = i * 1e-3;
+      if (i == 40) {
+        double* out[] = {&x.sin_p, &x.sin_n, &x.cos_p, &x.cos_n};
+        *out[channel] = std::numeric_limits<double>::quiet_NaN();
+      }
+      seen |= p.process(x).flags;
+    }
+    EXPECT_EQ(seen & health::kSignalStuck, 0u) << "NaN in channel " << channel;
+  }
 }
 
 TEST(HealthFlags, RadiusOutOfRange) {

@@ -212,8 +212,6 @@ class Reader {
     };
   }
 
-  const std::string& dir() const { return dir_; }
-
  private:
   std::string file_;
   std::string dir_;

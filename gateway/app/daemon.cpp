@@ -99,7 +99,7 @@ struct GatewayDaemon::Parts {
   std::uint64_t watchdog_ticks = 0;
   std::int64_t last_status_ns = 0;
   struct Seen {
-    std::uint64_t tx_overflow = 0, tx_link_down = 0, tx_errors = 0, rx_overflow = 0;
+    std::uint64_t tx_overflow = 0, tx_errors = 0, rx_overflow = 0;
     std::uint64_t source_errors = 0, stale_periods = 0, overruns = 0, late_frames = 0;
     std::uint64_t expired = 0, overflowed = 0, backlog_ticks = 0, rebinds = 0;
   } seen;
@@ -192,11 +192,11 @@ struct GatewayDaemon::Parts {
       log->warning("{}: {} read errors ({})", source->name(), pc.source_errors - seen.source_errors,
                    pipeline->last_source_error().message());
     if (pipeline->stale() != was_stale || pc.stale_periods > seen.stale_periods) {
-      if (pipeline->stale())
+      // A stale period that began and ended within this second is reported too.
+      if (pipeline->stale() || (!was_stale && pc.stale_periods > seen.stale_periods))
         log->warning("{}: no samples for {} ms: SensorStale, Status FAULT", source->name(),
                      config.stale_timeout.count());
-      else
-        log->notice("{}: samples again", source->name());
+      if (!pipeline->stale()) log->notice("{}: samples again", source->name());
       was_stale = pipeline->stale();
     }
     if (pc.late_frames > seen.late_frames)
@@ -402,6 +402,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
         fmt::format("eventfd: {}", std::error_code(errno, std::system_category()).message()));
   CommandMachineConfig mc;
   mc.progress_interval = c.progress_interval;
+  mc.position_timeout = c.stale_timeout;  // SET_ZERO/ADD_POINT agree with SensorStale
   mc.log = [&log](std::string_view line) { log.warning("{}", line); };
   const int wake_fd = p->wake_fd;
   mc.wake = [wake_fd] {

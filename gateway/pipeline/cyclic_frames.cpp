@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <bitset>
 #include <cmath>
 #include <initializer_list>
 #include <optional>
@@ -127,7 +126,6 @@ class Binder {
       return std::nullopt;
     }
     codec_ = &*codec;
-    used_.clear();
 
     // E2E positions from the Crc and AliveCounter signals.
     e2e = protocol::E2EConfig{};
@@ -225,7 +223,6 @@ class Binder {
 
   /// No two signals of the message share a bit, and every used signal lies in the frame.
   bool layout(std::uint8_t size) {
-    std::bitset<512> owner_set;
     std::array<std::int16_t, 512> owner{};
     owner.fill(-1);
     for (std::size_t i = 0; i < codec_->signal_count(); ++i) {
@@ -267,7 +264,6 @@ class Binder {
       fail(where(name, "must not be multiplexed"));
       return std::nullopt;
     }
-    used_.push_back(*h);
     return *h;
   }
   std::string where(std::string_view signal, std::string_view what) const {
@@ -281,7 +277,6 @@ class Binder {
   const dbc::Database& db_;
   const CyclicFrameOptions& options_;
   const dbc::Message* msg_ = nullptr;
-  std::vector<protocol::SignalHandle> used_;
 };
 
 constexpr Choice kStatusChoices[] = {
