@@ -16,8 +16,8 @@
 //  - Sampling thread: take_calibration() before each sample, observe() after it. Both are
 //    noexcept and do no allocation, lock or I/O. A new calibration (fit, ABORT, LOAD, RESET,
 //    SET_ZERO, SET_DIRECTION) reaches the sampling thread at its next take_calibration().
-//    observe() stamps the position with the clock (so the clock must be readable from the
-//    sampling thread: SteadyClock and ManualClock are); SET_ZERO / ADD_POINT refuse a position
+//    observe() takes the time of the sample's processing on the machine's clock (the caller
+//    reads it once per batch: no clock read per sample); SET_ZERO / ADD_POINT refuse a position
 //    older than config.position_timeout.
 //  - Everything else is for the control thread only.
 //  - The engine, store, security session, clock and sink must outlive the machine. A job still
@@ -114,9 +114,10 @@ class CommandStateMachine {
   /// The calibration to install before the next sample, or nullptr when unchanged.
   [[nodiscard]] const calib::Calibration* take_calibration() noexcept;
   /// After each processed sample: feeds a running collection and publishes the position
-  /// (`valid` = false when the sample gave no usable angle) with the time it was observed.
-  void observe(const calib::Sample& sample, double angle_deg, double measured_deg,
-               bool valid) noexcept;
+  /// (`valid` = false when the sample gave no usable angle) with the time it was processed
+  /// (`at`, on the machine's clock).
+  void observe(const calib::Sample& sample, double angle_deg, double measured_deg, bool valid,
+               MonotonicTime at) noexcept;
 
  private:
   struct FitDone {

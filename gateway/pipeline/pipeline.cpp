@@ -41,7 +41,8 @@ void Pipeline::process(const calib::Sample& s) noexcept {
   last_ = processor_.process(s);
   have_output_ = true;
   if (machine_ != nullptr)
-    machine_->observe(s, last_.angle_deg, processor_.measured_deg(), last_.valid);
+    machine_->observe(s, last_.angle_deg, processor_.measured_deg(), last_.valid,
+                      MonotonicTime(std::chrono::nanoseconds(tick_now_ns_)));
   angle_flags_ |= last_.flags;
   diag_flags_ |= last_.flags;
   if (!last_.valid) ++counters_.invalid_samples;
@@ -63,6 +64,7 @@ bool Pipeline::due(std::int64_t& next_ns, std::int64_t period_ns, std::int64_t n
 
 TickOutcome Pipeline::tick(std::int64_t now_ns) noexcept {
   ++counters_.ticks;
+  tick_now_ns_ = now_ns;  // the processing time of this tick's samples (CLOCK_MONOTONIC)
   if (!started_) {
     started_ = true;
     last_arrival_ns_ = now_ns;

@@ -75,6 +75,8 @@ class Pipeline {
            CanTransmitter& tx, CommandStateMachine* machine, const calib::Calibration& initial,
            ResponseQueue* responses = nullptr, FrameTimingRecorder* timing = nullptr) noexcept;
 
+  /// now_ns: CLOCK_MONOTONIC, the time base of the machine's clock (SteadyClock); it stamps
+  /// the positions this tick hands to the command machine.
   TickOutcome tick(std::int64_t now_ns) noexcept;
 
   [[nodiscard]] const PipelineCounters& counters() const noexcept { return counters_; }
@@ -105,6 +107,7 @@ class Pipeline {
   calib::AngleOutput last_{};
   bool have_output_ = false;
   std::int64_t last_sample_mono_ns_ = 0;
+  std::int64_t tick_now_ns_ = 0;  // now_ns of the tick in progress (observe() time)
   double last_sample_t_s_ = 0.0;
   bool started_ = false;
   bool ended_ = false;

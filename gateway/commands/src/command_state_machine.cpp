@@ -136,11 +136,11 @@ const calib::Calibration* CommandStateMachine::take_calibration() noexcept {
 }
 
 void CommandStateMachine::observe(const calib::Sample& sample, double angle_deg,
-                                  double measured_deg, bool valid) noexcept {
+                                  double measured_deg, bool valid, MonotonicTime at) noexcept {
   engine_->feed(sample);
   TimedObservation& slot = from_sampling_->back();
   slot.observation = {angle_deg, measured_deg, valid, sampling_sequence_};
-  slot.at = clock_->now();
+  slot.at = at;
   from_sampling_->publish();
 }
 

@@ -360,7 +360,7 @@ TEST_F(Machine, PositionFromBeforeACalibrationChangeIsNotUsed) {
   unlock();
   EXPECT_EQ(send(SetDirection{Direction::kCcw}).result, Result::kAck);
   // No sample has been processed with the new calibration yet.
-  machine_->observe(calib::Sample{}, 100.0, 200.0, true);
+  machine_->observe(calib::Sample{}, 100.0, 200.0, true, clock_.now());
   const MachineSnapshot before = machine_->snapshot();
   EXPECT_EQ(send(SetZero{0.0}).result, Result::kNackBusy);
   EXPECT_EQ(machine_->snapshot(), before);
@@ -563,7 +563,7 @@ TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
         seen = *c;
         ++swaps;
       }
-      machine->observe(calib::Sample{}, 1.0, 2.0, true);
+      machine->observe(calib::Sample{}, 1.0, 2.0, true, clock.now());
     }
   });
 

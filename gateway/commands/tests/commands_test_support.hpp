@@ -127,7 +127,7 @@ class MachineFixture : public ::testing::Test {
   /// One sample through the sampling side: takes a new calibration, observes the position.
   void sample_tick(double angle_deg = 100.0, double measured_deg = 200.0, bool valid = true) {
     (void)machine_->take_calibration();
-    machine_->observe(calib::Sample{}, angle_deg, measured_deg, valid);
+    machine_->observe(calib::Sample{}, angle_deg, measured_deg, valid, clock_.now());
   }
 
   /// Sends a command and returns the single response it caused (also running a deferred

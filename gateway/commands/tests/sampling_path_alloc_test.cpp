@@ -49,7 +49,7 @@ TEST(SamplingPath, NoAllocationPerSample) {
 
   for (int i = 0; i < 1000; ++i) {  // warm-up
     (void)machine.take_calibration();
-    machine.observe(sample(i), 0.0, 0.0, true);
+    machine.observe(sample(i), 0.0, 0.0, true, clock.now());
   }
   std::uint64_t sampling = 0;  // operator new calls on the sampling side
   long swaps = 0;
@@ -61,7 +61,7 @@ TEST(SamplingPath, NoAllocationPerSample) {
     }
     const std::uint64_t before = agw::test::new_calls();
     if (machine.take_calibration() != nullptr) ++swaps;
-    machine.observe(sample(i), 0.0, 0.0, true);
+    machine.observe(sample(i), 0.0, 0.0, true, clock.now());
     sampling += agw::test::new_calls() - before;
   }
   EXPECT_EQ(sampling, 0u) << "allocations on the sampling path";
