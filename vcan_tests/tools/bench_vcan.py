@@ -416,6 +416,12 @@ def figures(data) -> dict:
         "gateway host CPU net per frame (µs)": med("host_cpu_net_per_frame_us", gw),
         "host CPU net ratio (gateway/sender)": med("host_cpu_net_per_frame_us", gw) / med("host_cpu_net_per_frame_us", s),
         "idle guest host CPU share (%)": data["idle_cpu_share"] * 100,
+        # The host's part of "late": periods a program in this guest could not wake for at all.
+        # The bare sender is the baseline: when it misses periods too, the guest was not run.
+        "1 kHz blocks: sender missed periods per 1000": per_1000(
+            sum(b["missed"] for b in s), sum(b["sent"] + b["missed"] for b in s)),
+        "1 kHz blocks: gateway skipped ticks per 1000": per_1000(
+            sum(b["skipped"] for b in gw), sum(b["sent_ok"] + b["send_failed"] + b["skipped"] for b in gw)),
     }
     for r in data["rates"]:
         c = r["cycle_ms"]
@@ -426,6 +432,10 @@ def figures(data) -> dict:
         f[f"{c} ms: host CPU per frame (µs)"] = r.get("host_cpu_per_frame_us", float("nan"))
         f[f"{c} ms: host CPU share (%)"] = r.get("host_cpu_share", float("nan")) * 100
     return f
+
+
+def per_1000(count: int, total: int) -> float:
+    return 1000.0 * count / total if total else float("nan")
 
 
 TARGETS = {
