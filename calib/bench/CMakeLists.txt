@@ -7,7 +7,7 @@ target_link_libraries(agw_calib_accuracy PUBLIC agw_calib agw_calib_sim agw_warn
 add_executable(calib-accuracy calib_accuracy.cpp)
 target_link_libraries(calib-accuracy PRIVATE agw_calib_accuracy agw_warnings)
 
-# Google Benchmarks (acceptance 5): each against a naive baseline in the same run.
+# Google Benchmarks of the speed targets: each against a naive baseline in the same run.
 agw_add_benchmark(calib_bench SOURCES calib_bench.cpp LIBS agw_calib_accuracy Eigen3::Eigen)
 if(TARGET calib_bench)
   # The naive baselines live here: same optimisation level as agw_calib, for a fair comparison.

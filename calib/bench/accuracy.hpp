@@ -1,5 +1,6 @@
-// calib/bench/accuracy.hpp — the accuracy evaluation of issue 2, acceptance 2, shared by the
-// `calib-accuracy` program (prints the README table) and the accuracy test (asserts it).
+// calib/bench/accuracy.hpp — the accuracy evaluation (target: peak systematic error ≤ 0.01°
+// after ellipse + harmonics 1–8), shared by the `calib-accuracy` program (prints the table of
+// calib/DESIGN.md) and the accuracy test (asserts it).
 //
 // Metric: run the AngleProcessor over an evaluation record, error e = position − shaft
 // (continuous, degrees, the simulator's truth); bin e by the shaft angle in 1° bins; the

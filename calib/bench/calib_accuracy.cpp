@@ -1,5 +1,5 @@
-// calib-accuracy — prints the accuracy table of the README (issue 2, acceptance 2):
-// calibrate on the simulated "app-note" run, evaluate on "app-note-eval", per method.
+// calib-accuracy — prints the accuracy table of calib/DESIGN.md (target: peak systematic error
+// ≤ 0.01°): calibrate on the simulated "app-note" run, evaluate on "app-note-eval", per method.
 #include <cstdio>
 
 #include "calib/bench/accuracy.hpp"

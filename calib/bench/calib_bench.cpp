@@ -1,4 +1,4 @@
-// calib_bench — Google Benchmarks of agw_calib (issue 2, acceptance 5), each next to a naive
+// calib_bench — Google Benchmarks of agw_calib against their speed targets, each next to a naive
 // baseline in the same run:
 //   per-sample run-time path, 8 harmonics   (target ≤ 50 ns)  vs  libm atan2 + sin/cos per order
 //   ellipse fit of 20 000 samples           (target ≤ 2 ms)   vs  design matrix + 6×6 eigen

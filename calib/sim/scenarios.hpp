@@ -16,9 +16,9 @@ namespace agw::calib::sim {
 /// The built-in scenario `name` (always valid), or nullopt when there is none by that name.
 [[nodiscard]] std::optional<Scenario> named_scenario(std::string_view name);
 
-/// The app note's sensor (issue 2, acceptance 2): offsets +30 / −20 mV, mismatch 3 %,
-/// β = 1.5°, noise 0.5 mV RMS per output, ellipse 45/50 mT, eccentricity 0.3°, Hall 20°
-/// misaligned with 3° hysteresis.
+/// The app note's sensor (the one of the accuracy evaluation, calib/bench/accuracy.hpp):
+/// offsets +30 / −20 mV, mismatch 3 %, β = 1.5°, noise 0.5 mV RMS per output, ellipse
+/// 45/50 mT, eccentricity 0.3°, Hall 20° misaligned with 3° hysteresis.
 [[nodiscard]] SensorParams app_note_sensor() noexcept;
 
 }  // namespace agw::calib::sim

@@ -1,5 +1,6 @@
-// Issue 2, acceptance 2: calibrate on the app-note run (3 turns, constant speed), evaluate on a
-// different run (reversing sweeps ±3 turns). The figures are those of `calib-accuracy` (same
+// The accuracy target: calibrate on the app-note run (3 turns, constant speed), evaluate on a
+// different run (reversing sweeps ±3 turns); ellipse + harmonics 1–8 must leave a peak
+// systematic error ≤ 0.01°. The figures are those of `calib-accuracy` (same
 // code, calib/bench/accuracy.hpp).
 #include "calib/bench/accuracy.hpp"
 
@@ -24,7 +25,7 @@ TEST(Accuracy, AppNoteScenario) {
   }
   const auto& target = row(rows, "ellipse + harmonics 1-8, constant speed");
   const auto& floor = row(rows, "noise-only floor");
-  // The target of the issue.
+  // The accuracy target: peak systematic error ≤ 0.01°.
   EXPECT_LE(target.figures.peak_systematic_deg, 0.01);
   // The floor is what noise alone gives with this metric (bin means of ≈ 330 samples of
   // 0.01° noise: ≈ 0.0006° each, peak of 360 ≈ 0.002°); the target row is within 2× of it.

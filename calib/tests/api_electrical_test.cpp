@@ -1,6 +1,6 @@
 // Black-box tests of the electrical estimators (EllipseFit, MinMaxEstimator) and the
-// electrical model: exact recovery on exact data, recovery of the simulated parameters
-// (issue 2 acceptance 4), partial arcs, and every refusal.
+// electrical model: exact recovery on exact data, recovery of the simulated sensor's offsets,
+// amplitudes and β from noisy samples, partial arcs, and every refusal.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -77,10 +77,10 @@ TEST(EllipseFit, ExactDataPartialArc) {
 }
 
 TEST(EllipseFit, RecoversSimulatedParameters) {
-  // Acceptance 4: app-note sensor, 3 turns. The noise is 0.5 mV per output (0.71 mV per
-  // differential channel); over 30 000 samples the standard error of an offset or amplitude is
-  // ≈ 0.71 mV·√(2/N) ≈ 6 µV and of β ≈ 3e-6 rad. Tolerances: 50 µV and 0.003° (≥ 8σ), far
-  // below what matters for the angle (1 mV of offset ≈ 0.015°).
+  // The fit must recover the simulated parameters: app-note sensor, 3 turns. The noise is 0.5 mV
+  // per output (0.71 mV per differential channel); over 30 000 samples the standard error of an
+  // offset or amplitude is ≈ 0.71 mV·√(2/N) ≈ 6 µV and of β ≈ 3e-6 rad. Tolerances: 50 µV and
+  // 0.003° (≥ 8σ), far below what matters for the angle (1 mV of offset ≈ 0.015°).
   const sim::Scenario sc = test::named("app-note");
   const test::Run r = test::run(sc);
   const ElectricalParams truth = sim::electrical_truth(sc.sensor.bridge);

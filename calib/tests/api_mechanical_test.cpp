@@ -1,6 +1,7 @@
 // Black-box tests of the mechanical corrections (HarmonicFit, MultipointTableBuilder) and of
-// calibrate(): recovered harmonic coefficients vs the simulator's truth (acceptance 4), the
-// references (constant speed, encoder column), table building, and every refusal.
+// calibrate(): recovered harmonic coefficients vs the simulator's truth (the fit must recover
+// the simulated errors), the references (constant speed, encoder column), table building, and
+// every refusal.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -51,10 +52,10 @@ TEST(HarmonicOrders, ParseAndMask) {
 // ---- HarmonicFit -----------------------------------------------------------------------------
 
 TEST(HarmonicFit, ConstantSpeedRecoversSimulatedCoefficients) {
-  // Acceptance 4. Truth: the simulator's Fourier projection of θm − shaft. Tolerance 0.002°:
-  // per-sample angle noise ≈ 0.01° → coefficient standard error ≈ 0.01°·√(2/30 000) ≈ 1e-4°;
-  // the ellipse fit's remaining offset error (≈ 6 µV) adds ≈ 1e-4°; 0.002° is ≥ 10σ and
-  // 0.07 % of the dominant 3° term.
+  // The fit must recover the simulated errors. Truth: the simulator's Fourier projection of
+  // θm − shaft. Tolerance 0.002°: per-sample angle noise ≈ 0.01° → coefficient standard error
+  // ≈ 0.01°·√(2/30 000) ≈ 1e-4°; the ellipse fit's remaining offset error (≈ 6 µV) adds
+  // ≈ 1e-4°; 0.002° is ≥ 10σ and 0.07 % of the dominant 3° term.
   const sim::Scenario sc = test::named("app-note");
   const test::Run r = test::run(sc);
   const auto truth = sim::mechanical_error_truth(sc.sensor, kOrders18);

@@ -1,6 +1,7 @@
 // Black-box tests of the run-time path (AngleProcessor): 360° extension and turns at speed with
-// misaligned Hall latches (acceptance 3), each health flag raised by a simulated fault and not
-// raised without one, velocity, calibration swap, direction/zero, the libm reference.
+// misaligned Hall latches (angle and turns must stay right at 6000 rpm), each health flag
+// raised by a simulated fault and not raised without one, velocity, calibration swap,
+// direction/zero, the libm reference.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -95,7 +96,7 @@ void add_relocks(sim::Scenario& sc) {
   }
 }
 
-// ---- acceptance 3 ---------------------------------------------------------------------------
+// ---- 360° extension and turns at speed ------------------------------------------------------
 
 class FastTurns : public ::testing::TestWithParam<double> {};
 

@@ -1,4 +1,5 @@
-// angle-calib — simulate a sensor, fit a calibration, apply it, report on it (issue 2).
+// angle-calib — simulate a sensor, fit a calibration, apply it, report on it
+// (calib/tools/DESIGN.md).
 //   angle-calib simulate --scenario FILE.toml|NAME --out SAMPLES.csv [--seed N]
 //   angle-calib fit --in SAMPLES.csv --out PARAMS.json [--method ellipse|minmax]
 //                   [--harmonics LIST] [--reference none|constant-speed|column:NAME] [--table N]

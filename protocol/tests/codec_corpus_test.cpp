@@ -1,4 +1,4 @@
-// Issue 3, acceptance 2: our decode of every frame in ${AGW_SHARED_DIR}/dbc-corpus/
+// Conformance with cantools: our decode of every frame in ${AGW_SHARED_DIR}/dbc-corpus/
 // cantools-expected/*.json equals cantools' — the same signals, integer results exactly, other
 // results within 1e-9 relative, non-finite floats alike, and the same frames refused.
 //

@@ -1,4 +1,4 @@
-// Property tests (issue 3, acceptance 3): random layouts — Intel/Motorola, 1..64 bits, signed,
+// Property tests: random layouts — Intel/Motorola, 1..64 bits, signed,
 // float32/float64, every CAN FD length — encode → decode is the identity, and the codec agrees
 // bit for bit with the naive bit-loop reference (bit_loop_reference.hpp) on random payloads.
 // Seeded: a failure prints the seed and the case, so it can be replayed.

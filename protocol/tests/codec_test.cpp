@@ -246,7 +246,8 @@ TEST(Codec, RawEncodeChecksTheBits) {
 }
 
 TEST(Codec, NegativeFactorRange) {
-  // cantools issue 636: negative scaling; [min|max] are physical.
+  // A negative factor (as in cantools' test files): [min|max] are physical values, so the
+  // raw range runs the other way.
   const MessageCodec c = build(make_message(
       2, {make_signal("Neg", 0, 8, ByteOrder::kLittleEndian, false, -0.5, 10, -117.5, 10)}));
   const auto h = handle(c, "Neg");

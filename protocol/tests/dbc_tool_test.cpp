@@ -1,4 +1,4 @@
-// Issue 3, acceptance 5: dbc-tool as a user runs it — the binary, on the corpus and on
+// dbc-tool as a user runs it — the binary, on the corpus and on
 // dbc/angle_gateway.dbc: decode of a real `candump -L` capture (data/capture_candump.sh) and of
 // candump's screen formats, encode → decode round trips, dump, check exit codes, streaming.
 #include <fcntl.h>

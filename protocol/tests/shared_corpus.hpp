@@ -1,5 +1,5 @@
 // protocol/tests/shared_corpus.hpp — the shared DBC corpus (${AGW_SHARED_DIR}/dbc-corpus) is
-// read when present (issue 3): a checkout without ../shared skips the corpus tests, saying so;
+// read when present: a checkout without ../shared skips the corpus tests, saying so;
 // with ../shared there, a missing or shrunken corpus is a failure (each test checks it).
 #pragma once
 

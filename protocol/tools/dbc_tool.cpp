@@ -1,7 +1,7 @@
 // dbc-tool — decode candump logs, encode frames for cansend, dump message layouts and check DBC
-// files (issue 3 "dbc-tool contract"). Exit status: 0 ok; decode 1 = some lines were malformed,
-// encode 1 = the values cannot be encoded, check 1 = warnings in strict mode; 2 = the DBC (or
-// the log) cannot be read, a DBC error, or a usage error.
+// files (protocol/DESIGN.md, "Using `dbc-tool`"). Exit status: 0 ok; decode 1 = some lines were
+// malformed, encode 1 = the values cannot be encoded, check 1 = warnings in strict mode; 2 = the
+// DBC (or the log) cannot be read, a DBC error, or a usage error.
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <unistd.h>

@@ -24,7 +24,7 @@ TEST(Registry, EveryNameBuildsAValidScenarioOfThatName) {
   EXPECT_FALSE(named_scenario("").has_value());
 }
 
-TEST(Registry, AppNoteScenariosCarryTheIssueParameters) {
+TEST(Registry, AppNoteScenariosCarryTheAppNoteSensorParameters) {
   const auto sc = named_scenario("app-note");
   ASSERT_TRUE(sc);
   const auto& s = sc->sensor;

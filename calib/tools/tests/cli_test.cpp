@@ -1,6 +1,6 @@
-// angle-calib as a user runs it: every bad-input case of the issue 2 contract exits with
-// status 2, says file:line and what is wrong, and writes no output; a simulate → fit → apply →
-// report round trip works and is accurate.
+// angle-calib as a user runs it: every bad-input case of its contract (calib/tools/DESIGN.md,
+// the file formats of calib/io/DESIGN.md) exits with status 2, says file:line and what is wrong,
+// and writes no output; a simulate → fit → apply → report round trip works and is accurate.
 #include <gtest/gtest.h>
 #include <stdlib.h>
 #include <sys/wait.h>
@@ -280,7 +280,8 @@ TEST(AngleCalibCli, ScenarioFileErrorsNameTheLine) {
   EXPECT_FALSE(fs::exists(dir / "s.csv"));
 }
 
-/// Peak of |mean error| over 1° bins of the true angle, mean removed (issue 2 acceptance 2).
+/// Peak of |mean error| over 1° bins of the true angle, mean removed (the accuracy metric of
+/// calib/bench/accuracy.hpp).
 double peak_systematic_error(const std::vector<agw::calib::AngleOutput>& angles,
                              const std::vector<double>& shaft_deg) {
   std::array<double, 360> sum{};
@@ -343,7 +344,7 @@ TEST(AngleCalibCli, SimulateFitApplyReportRoundTrip) {
     ASSERT_EQ((*a)[i].flags, 0u) << i;
   }
   EXPECT_LT(worst, 0.2);
-  // Acceptance 2 target: ≤ 0.01° peak systematic error for ellipse + harmonics.
+  // The accuracy target: ≤ 0.01° peak systematic error for ellipse + harmonics.
   EXPECT_LT(peak_systematic_error(*a, shaft), 0.01);
 
   r = run(dir, {"report", "--in", eval, "--params", params, "--out", report});

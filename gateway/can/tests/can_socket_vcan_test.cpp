@@ -3,8 +3,9 @@
 // interfaces and qdiscs. Each test creates its own interface (agwtN) and removes it.
 //
 // The link tests measure the time from `ip link set … up` (or re-add) returning to the first
-// frame of the gateway socket arriving at the probe, and require < 1 s (issue 4: the gateway
-// must resume within 1 s). The figures are printed and recorded as test properties.
+// frame of the gateway socket arriving at the probe, and require < 1 s (the gateway must resume
+// sending within 1 s of its interface's return). The figures are printed and recorded as test
+// properties.
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -622,7 +623,7 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
   EXPECT_EQ(rig.transitions_.front(), LinkState::down);
   EXPECT_EQ(rig.transitions_.back(), LinkState::up);
   const double resume_ms = ms_since(rig.restored_, rig.first_after_);
-  EXPECT_LT(resume_ms, 1000.0) << "issue 4: resume within 1 s of `ip link set up`";
+  EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of `ip link set up`";
   std::printf(
       "[ measured ] down/up: resume %.2f ms after `ip link set up` returned; "
       "%llu frames dropped while down\n",
@@ -666,7 +667,7 @@ TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
   ASSERT_FALSE(rig.transitions_.empty());
   EXPECT_EQ(rig.transitions_.back(), LinkState::up);
   const double resume_ms = ms_since(rig.restored_, rig.first_after_);
-  EXPECT_LT(resume_ms, 1000.0) << "issue 4: resume within 1 s of the interface's return";
+  EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of the interface's return";
   std::printf(
       "[ measured ] del/add: resume %.2f ms after `ip link add` + `set up` returned; "
       "%llu frames dropped while absent\n",

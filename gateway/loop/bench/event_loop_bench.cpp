@@ -1,6 +1,7 @@
-// How fast SIGTERM ends EventLoop::run() (issue 4: clean stop within 100 ms), against the naive
-// baseline of a main loop that sleeps 10 ms between looks at a flag set by a signal handler;
-// and the cost of one timer dispatch. Manual time = signal sent → run() returned.
+// How fast SIGTERM ends EventLoop::run() (the gateway must stop cleanly within 100 ms of
+// SIGTERM), against the naive baseline of a main loop that sleeps 10 ms between looks at a flag
+// set by a signal handler; and the cost of one timer dispatch. Manual time = signal sent →
+// run() returned.
 #include <benchmark/benchmark.h>
 #include <signal.h>
 #include <unistd.h>
