@@ -23,30 +23,9 @@ def vcan() -> str:
 
 
 @pytest.fixture
-def vcan1() -> str:
-    """The second interface for tests that need two."""
-    h.require_vcan("vcan1")
-    return "vcan1"
-
-
-@pytest.fixture
 def logdir(request):
     """A fresh per-test log directory under the build dir."""
     return h.log_dir_for(request.node.nodeid)
-
-
-@pytest.fixture
-def rx(vcan):
-    """A python-can FrameCollector on vcan0 (kernel receive timestamps)."""
-    with h.FrameCollector(vcan) as collector:
-        yield collector
-
-
-@pytest.fixture
-def candump(vcan, logdir):
-    """`candump -L vcan0` running in the background, logging to <logdir>/candump-vcan0.out."""
-    with h.Candump(logdir, vcan) as dump:
-        yield dump
 
 
 @pytest.fixture(scope="module", autouse=True)

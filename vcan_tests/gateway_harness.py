@@ -21,6 +21,8 @@ Contract (what the tests may rely on):
     was on time then.
   * CalClient sends CalCommand frames with python-can (or cansend) and returns the one
     CalResponse echoing the command (unasked CALIBRATION_PROGRESS/RESULT frames are kept apart).
+  * scenario_file() writes every scenario the tests give the sim source or `angle-calib
+    simulate` (the test rate, the motion dict that MotionTruth also reads).
   * Truth holds a samples CSV written by `angle-calib simulate` with its truth columns; the same
     scenario drives the gateway's sim source, so row n is the truth of the gateway's sample n.
   * align_angles() pairs received AngleData frames with their timing records, finds the
@@ -42,6 +44,7 @@ import logging
 import math
 import mmap
 import os
+import re
 import signal
 import statistics
 import struct
@@ -172,10 +175,6 @@ class Dbc:
     def encode(self, message: str, **values) -> bytes:
         """Encode with canmatrix from physical values / choice names (raw=… passes raw ints)."""
         raw = {k: self.raw_of(message, k, v) for k, v in values.items()}
-        f = self.frame(message)
-        return bytes(f.encode(raw))[: f.size]
-
-    def encode_raw(self, message: str, **raw) -> bytes:
         f = self.frame(message)
         return bytes(f.encode(raw))[: f.size]
 
@@ -351,10 +350,55 @@ def toml_text(sections: dict[str, dict]) -> str:
 TEST_SAMPLE_RATE_HZ = 2000.0
 
 
-def demo_scenario(log_dir: Path, name: str = "demo") -> Path:
-    """The built-in "demo" scenario (counter; turns, sweeps, stairs, repeated) at the test rate."""
+def scenario_toml(scenario: dict) -> str:
+    """A scenario TOML (calib/io/DESIGN.md) from a dict: scalars at the top, tables as dicts
+    ("magnet", "bridge", "motion", …), arrays of tables as lists of dicts ("motion.segments",
+    "faults")."""
+    top, tables, arrays = [], [], []
+    for k, v in scenario.items():
+        if k == "motion":
+            segs = v.get("segments", [])
+            tables.append(("motion", {kk: vv for kk, vv in v.items() if kk != "segments"}))
+            arrays.append(("motion.segments", segs))
+        elif isinstance(v, dict):
+            tables.append((k, v))
+        elif isinstance(v, list):
+            arrays.append((k, v))
+        else:
+            top.append(f"{k} = {toml_value(v)}")
+    out = top + [""]
+    for name, keys in tables:
+        out += [f"[{name}]"] + [f"{k} = {toml_value(v)}" for k, v in keys.items()] + [""]
+    for name, items in arrays:
+        for item in items:
+            out += [f"[[{name}]]"] + [f"{k} = {toml_value(v)}" for k, v in item.items()] + [""]
+    return "\n".join(out)
+
+
+# A calibration drive: a hold, then 360 °/s for as long as a test runs (what the calibrations by
+# constant speed need; the hold identifies the sample epoch).
+CAL_MOTION = {"start_deg": 0.0, "repeat": False, "segments": [
+    {"type": "hold", "duration_s": 0.5},
+    {"type": "constant", "duration_s": 600.0, "speed_dps": 360.0},
+]}
+
+
+def scenario_file(log_dir: Path, name: str, motion: dict | None = None, *,
+                  base: str = "app-note", sample_rate_hz: float | None = TEST_SAMPLE_RATE_HZ,
+                  extra: dict | None = None) -> Path:
+    """Writes <log_dir>/<name>.scenario.toml for the sim source and `angle-calib simulate`: a
+    built-in scenario (`base`: "app-note", the app note's sensor; "demo" (counter; turns,
+    sweeps, stairs, repeated)) with the test's motion plan (MotionTruth reads the same
+    dict), sampled at the test rate (None: the base's own rate, 10 kHz), and `extra` tables or
+    arrays of tables ("magnet", "bridge", "faults", …) over it."""
+    scenario: dict = {"base": base, "name": name}
+    if motion is not None:
+        scenario["motion"] = motion
+    if sample_rate_hz is not None:
+        scenario["sample_rate_hz"] = sample_rate_hz
+    scenario.update(extra or {})
     p = Path(log_dir) / f"{name}.scenario.toml"
-    p.write_text(f'base = "demo"\nname = "{name}"\nsample_rate_hz = {TEST_SAMPLE_RATE_HZ}\n')
+    p.write_text(scenario_toml(scenario))
     return p
 
 
@@ -386,10 +430,6 @@ class TimingRecord:
     tick_due_mono_ns: int = 0  # deadline of the timer tick that sent it
     wake_mono_ns: int = 0  # the wake-up for that tick
     skipped: int = 0  # older deadlines this (late) frame skipped
-
-    @property
-    def sample_real_ns(self) -> int:
-        return self.send_real_ns - (self.send_mono_ns - self.sample_mono_ns)
 
     def real(self, mono_ns: int) -> float:
         """A CLOCK_MONOTONIC time of this record on CLOCK_REALTIME, in seconds."""
@@ -514,7 +554,6 @@ class Gateway:
 
     def work(self) -> dict[str, int] | None:
         """The daemon's own count of its hot path's system calls (the 'work:' line at exit)."""
-        import re
         m = re.search(r"work: (\d+) ticks, (\d+) AngleData and (\d+) Diagnostics frames, (\d+) "
                       r"wake-ups; (\d+) system calls", self.log())
         return dict(zip(("ticks", "angle_frames", "diagnostics_frames", "wakeups", "syscalls"),
@@ -532,7 +571,6 @@ class Gateway:
 
     def own_stop_latency_ms(self) -> float | None:
         """The daemon's own 'stopped (exit status N), X ms after the stop request' figure."""
-        import re
         m = re.search(r"stopped \(exit status \d+\), ([0-9.]+) ms after the stop request", self.log())
         return float(m.group(1)) if m else None
 
@@ -670,31 +708,6 @@ class CalClient:
 
 # --------------------------------------------------------------------------------------------
 # Truth from the simulator and the alignment of frames with it
-
-
-def scenario_toml(scenario: dict) -> str:
-    """A scenario TOML (calib/io/DESIGN.md) from a dict: scalars at the top, tables as dicts
-    ("magnet", "bridge", "motion", …), arrays of tables as lists of dicts ("motion.segments",
-    "faults")."""
-    top, tables, arrays = [], [], []
-    for k, v in scenario.items():
-        if k == "motion":
-            segs = v.get("segments", [])
-            tables.append(("motion", {kk: vv for kk, vv in v.items() if kk != "segments"}))
-            arrays.append(("motion.segments", segs))
-        elif isinstance(v, dict):
-            tables.append((k, v))
-        elif isinstance(v, list):
-            arrays.append((k, v))
-        else:
-            top.append(f"{k} = {toml_value(v)}")
-    out = top + [""]
-    for name, keys in tables:
-        out += [f"[{name}]"] + [f"{k} = {toml_value(v)}" for k, v in keys.items()] + [""]
-    for name, items in arrays:
-        for item in items:
-            out += [f"[[{name}]]"] + [f"{k} = {toml_value(v)}" for k, v in item.items()] + [""]
-    return "\n".join(out)
 
 
 class MotionTruth:
@@ -855,9 +868,6 @@ class Truth:
     def velocity(self, i: int) -> float:
         return self.row(i)[2]
 
-    def faults(self, i: int) -> int:
-        return self.row(i)[3]
-
     def max_acceleration(self, i: int, before_s: float, after_s: float = 0.0) -> float:
         """max |d velocity / dt| over [t_i − before_s, t_i + after_s] (1 ms differences)."""
         step = max(1, int(round(self.rate * 1e-3)))
@@ -885,13 +895,6 @@ def circular_mean_deg(xs: Iterable[float]) -> float:
 def circular_median_deg(xs: Sequence[float]) -> float:
     c0 = circular_mean_deg(xs)
     return wrap180(statistics.median(wrap180(x - c0) for x in xs) + c0)
-
-
-def percentile(values: Sequence[float], p: float) -> float:
-    v = sorted(values)
-    if not v:
-        return float("nan")
-    return v[min(len(v) - 1, int(round(p * (len(v) - 1))))]
 
 
 def rms(values: Sequence[float]) -> float:
@@ -1044,8 +1047,8 @@ class Residuals:
 
     def describe(self, what: str = "angle error") -> str:
         r = [abs(x) for x in self.angle]
-        return (f"{what}: {len(r)} frames, |e| p50 {percentile(r, 0.5):.3f}, p99 "
-                f"{percentile(r, 0.99):.3f}, max {max(r):.3f} deg, RMS {rms(self.angle):.3f} deg; "
+        return (f"{what}: {len(r)} frames, |e| p50 {h.percentile(r, 0.5):.3f}, p99 "
+                f"{h.percentile(r, 0.99):.3f}, max {max(r):.3f} deg, RMS {rms(self.angle):.3f} deg; "
                 f"zero {self.zero_deg:+.3f} deg")
 
     @property
@@ -1054,7 +1057,7 @@ class Residuals:
 
     @property
     def p99(self) -> float:
-        return percentile([abs(x) for x in self.angle], 0.99)
+        return h.percentile([abs(x) for x in self.angle], 0.99)
 
 
 def residuals(frames: Sequence[AngleFrame], truth: Truth, epoch_ns: int, speed: float = 1.0,
@@ -1084,31 +1087,9 @@ def residuals(frames: Sequence[AngleFrame], truth: Truth, epoch_ns: int, speed: 
                                for f, i in pairs])
 
 
-def frames_between(rx: h.FrameCollector, can_id: int, since: int = 0,
-                   until: int | None = None) -> list[can.Message]:
-    msgs = rx.messages(lambda m: m.arbitration_id == can_id, since)
-    if until is not None:
-        end = rx.messages(None, 0)[:until]
-        last_ts = end[-1].timestamp if end else math.inf
-        msgs = [m for m in msgs if m.timestamp <= last_ts]
-    return msgs
-
-
 def gaps(timestamps: Sequence[float]) -> list[tuple[float, float]]:
     """(start timestamp, length) of every interval between consecutive frames."""
     return [(a, b - a) for a, b in zip(timestamps, timestamps[1:])]
-
-
-def long_gaps(timestamps: Sequence[float], limit: float) -> tuple[list, list]:
-    """Gaps longer than `limit` s as (start, length, execs): those with none of the test's own
-    execs (vcan_harness.EXEC_LOG) overlapping them, and those during one (a UML guest stalls
-    for an exec; the gateway is not to blame for those, and they are reported, not judged)."""
-    own, during_exec = [], []
-    for a, d in gaps(timestamps):
-        if d > limit:
-            execs = h.exec_windows_overlapping(a, a + d)
-            (during_exec if execs else own).append((a, d, [e[2] for e in execs]))
-    return own, during_exec
 
 
 # --------------------------------------------------------------------------------------------
@@ -1206,9 +1187,6 @@ class ReferenceSender:
                         + (f"SCHED_FIFO {reference_priority()}" if reference_priority() else "normal policy")
                         + ")")
 
-    def describe(self) -> str:
-        return self.stalls().describe()
-
     def stop(self) -> dict:
         if self.summary is None:
             self.wakes()  # keep what it recorded
@@ -1286,7 +1264,8 @@ def stats_ms(values: Sequence[float]) -> str:
     """p50 / p99 / max of seconds, in ms."""
     if not values:
         return "-"
-    return f"p50 {ms(percentile(values, 0.5))} / p99 {ms(percentile(values, 0.99))} / max {ms(max(values))} ms"
+    return (f"p50 {ms(h.percentile(values, 0.5))} / p99 {ms(h.percentile(values, 0.99))} / max "
+            f"{ms(max(values))} ms")
 
 
 class TimingAudit:
@@ -1431,6 +1410,12 @@ def gaps_not_excused(timestamps: Sequence[float], limit_s: float,
     return own, excused
 
 
+def periods_skipped(gaps: Iterable[tuple[float, float, float]], period_s: float) -> int:
+    """The deadlines a stream with that period skipped in these gaps (start, length, …) — a gap
+    of n periods skips n − 1 — e.g. the gaps gaps_not_excused() found the host accounts for."""
+    return sum(max(0, round(d / period_s) - 1) for _, d, _ in gaps)
+
+
 def syscall_counter() -> Path:
     return build_tool("vcan_tests/libagw_vcan_syscall_count.so", "agw_vcan_syscall_count")
 
@@ -1484,17 +1469,22 @@ def strace_attached(pid: int, log_dir: Path, name: str, seconds: float) -> dict[
     return read_strace_counts(out)
 
 
+def work_samples(log_text: str) -> list[tuple[int, int]]:
+    """(ticks, system calls) of every status line of a gateway's log: its own work counters."""
+    return [(int(t), int(c)) for c, t in re.findall(r"work (\d+) system calls in (\d+) ticks",
+                                                     log_text)]
+
+
+def calls_per_tick(samples: Sequence[tuple[int, int]]) -> float:
+    """System calls per tick between the first and the last of work_samples()."""
+    (t0, c0), (t1, c1) = samples[0], samples[-1]
+    return (c1 - c0) / max(1, t1 - t0)
+
+
 def steady_difference(short: dict[str, int], long: dict[str, int]) -> dict[str, int]:
     """Per name, the calls of the long run minus those of the short one (start-up and exit cancel)."""
     return {k: long.get(k, 0) - short.get(k, 0) for k in set(short) | set(long)
             if long.get(k, 0) - short.get(k, 0) != 0}
-
-
-def load_average() -> str:
-    try:
-        return Path("/proc/loadavg").read_text().split(" ", 3)[:3].__str__()
-    except OSError:
-        return "?"
 
 
 def report(log_dir: Path, line: str) -> None:
@@ -1502,18 +1492,6 @@ def report(log_dir: Path, line: str) -> None:
     print(line)
     with open(Path(log_dir) / "figures.txt", "a") as f:
         f.write(line + "\n")
-
-
-def host_load() -> str:
-    """The load average of the machine the tests run on: the host's (vcan-run passes it into
-    the guest as AGW_VCAN_HOST_LOADAVG), else this kernel's /proc/loadavg."""
-    v = os.environ.get("AGW_VCAN_HOST_LOADAVG")
-    if not v:
-        try:
-            v = Path("/proc/loadavg").read_text()
-        except OSError:
-            return "?"
-    return " ".join(v.split()[:3])
 
 
 def compare_candump_decoders(log_path: Path) -> dict:

@@ -41,12 +41,6 @@ EVAL_MOTION = {"start_deg": 0.0, "repeat": False, "segments": [
 ]}
 EVAL_S = 8.4
 
-# Calibration motion: a hold, then constant speed for as long as a test runs.
-CAL_MOTION = {"start_deg": 0.0, "repeat": False, "segments": [
-    {"type": "hold", "duration_s": 0.5},
-    {"type": "constant", "duration_s": 600.0, "speed_dps": 360.0},
-]}
-
 # Multipoint: a hold, 18 stairs of 20° held 0.4 s (the reference points), then constant speed.
 # 20°, not 30°: the table refuses gaps over 30° between *measured* angles (SLYA036), and the
 # uncalibrated sensor's ±4° error can stretch a 30° true step beyond that.
@@ -102,20 +96,6 @@ VEL_MAX_ACCEL = 2000.0
 SWAP_SETTLE_S = 0.1
 
 
-def sensor_scenario(name: str, motion: dict, extra: dict | None = None,
-                    rate_hz: float | None = None) -> dict:
-    s = {"base": "app-note", "name": name, "motion": motion,
-         "sample_rate_hz": rate_hz or g.TEST_SAMPLE_RATE_HZ}
-    s.update(extra or {})
-    return s
-
-
-def write_scenario(log: Path, scenario: dict) -> Path:
-    p = log / f"{scenario['name']}.scenario.toml"
-    p.write_text(g.scenario_toml(scenario))
-    return p
-
-
 # ---------------------------------------------------------------------------------------------
 # Fixtures: one python-can collector and one candump -L for the whole module.
 
@@ -150,7 +130,7 @@ class Run:
     def __init__(self, rx, log, name, scenario=None, settings=None, store=None, replay=None):
         self.rx, self.log, self.name = rx, log, name
         self.db = g.dbc()
-        s = {"sim": {"scenario": str(write_scenario(log, scenario))}} if scenario else {}
+        s = {"sim": {"scenario": str(scenario)}} if scenario else {}
         if replay:
             s = {"source": {"kind": "replay"}, "replay": {"path": str(replay), "on_end": "stop"}}
         for k, v in (settings or {}).items():
@@ -254,9 +234,9 @@ def in_eval_window(truth, t_max: float = EVAL_S):
 def test_motion_model_matches_the_simulator(log):
     # MotionTruth (the tests' truth for the sim source) is a port of calib/sim/motion.cpp:
     # it must equal the simulator's own truth columns exactly, sample by sample.
-    scenario = sensor_scenario("eval-check", EVAL_MOTION, rate_hz=1000.0)
+    scenario = g.scenario_file(log, "eval-check", EVAL_MOTION, sample_rate_hz=1000.0)
     tmp = Path(tempfile.mkdtemp())
-    truth = g.Truth(g.simulate(write_scenario(log, scenario), tmp / "eval.csv"))
+    truth = g.Truth(g.simulate(scenario, tmp / "eval.csv"))
     model = g.MotionTruth(EVAL_MOTION, rate=1000.0)
     assert abs(truth.rows - EVAL_S * 1000) <= 1, truth.rows  # one pass (the end sample or not)
     worst = max(abs(truth.shaft(i) - model.shaft(i)) + abs(truth.velocity(i) - model.velocity(i))
@@ -266,7 +246,7 @@ def test_motion_model_matches_the_simulator(log):
 
 
 def run_eval(rx, log, name, store=None, replay_csv=None):
-    scenario = None if replay_csv else sensor_scenario(name, EVAL_MOTION)
+    scenario = None if replay_csv else g.scenario_file(log, name, EVAL_MOTION)
     run = Run(rx, log, name, scenario=scenario, store=store, replay=replay_csv)
     if replay_csv:
         run.stop(expect_exit=True, timeout=EVAL_S + 30)  # on_end = "stop": exit 0 at the end
@@ -278,8 +258,8 @@ def run_eval(rx, log, name, store=None, replay_csv=None):
 
 def replay_file(log) -> tuple[Path, g.Truth]:
     if "replay" not in STATE:
-        scenario = sensor_scenario("eval-replay", EVAL_MOTION)
-        csv = g.simulate(write_scenario(log, scenario), log / "eval-replay.csv")
+        scenario = g.scenario_file(log, "eval-replay", EVAL_MOTION)
+        csv = g.simulate(scenario, log / "eval-replay.csv")
         STATE["replay"] = (csv, g.Truth(csv))
     return STATE["replay"]
 
@@ -418,7 +398,7 @@ def save(run: Run) -> None:
 
 def test_calibration_harmonic_constant_speed(bus, log):
     rx, _ = bus
-    run = Run(rx, log, "cal-harmonic", scenario=sensor_scenario("cal-harmonic", CAL_MOTION))
+    run = Run(rx, log, "cal-harmonic", scenario=g.scenario_file(log, "cal-harmonic", g.CAL_MOTION))
     run.sleep_until(2.5)  # 0.5 s hold + 2 s (two turns) uncalibrated
     cal = calibrate(run, "HARMONIC_CONSTANT_SPEED", 3)
     f = cal["figures"]
@@ -432,7 +412,7 @@ def test_calibration_harmonic_constant_speed(bus, log):
     time.sleep(1.0)
     params = read_all_parameters(run.client)
     run.stop()
-    truth = g.MotionTruth(CAL_MOTION)
+    truth = g.MotionTruth(g.CAL_MOTION)
     epoch, _ = g.estimate_epoch([x for x in run.frames if x.rx_ts < cal["t_start"]], truth)
     before = check_values(run, truth, epoch, "HARMONIC before", UNCAL_MAX_DEG, vel_rel=VEL_REL_UNCAL,
                           select=lambda x, i: x.rx_ts < cal["t_start"] and x.status == "NOT_CALIBRATED"
@@ -469,7 +449,7 @@ def check_loaded(run: Run, saved: dict) -> None:
 def test_sim_values_after_calibration_restart(bus, log):
     rx, _ = bus
     saved = restarted(log, "harmonic")
-    scenario = sensor_scenario("sim-calibrated", EVAL_MOTION)
+    scenario = g.scenario_file(log, "sim-calibrated", EVAL_MOTION)
     run = Run(rx, log, "sim-calibrated", scenario=scenario, store=saved["store"])
     check_loaded(run, saved)
     run.sleep_until(EVAL_S + 0.3)
@@ -504,7 +484,7 @@ def test_replay_values_after_calibration(bus, log):
 
 def test_calibration_ellipse(bus, log):
     rx, _ = bus
-    scenario = sensor_scenario("cal-ellipse", CAL_MOTION, ELECTRICAL_SENSOR)
+    scenario = g.scenario_file(log, "cal-ellipse", g.CAL_MOTION, extra=ELECTRICAL_SENSOR)
     run = Run(rx, log, "cal-ellipse", scenario=scenario)
     run.sleep_until(2.5)
     cal = calibrate(run, "ELLIPSE", 1)
@@ -515,7 +495,7 @@ def test_calibration_ellipse(bus, log):
     save(run)
     params = read_all_parameters(run.client)
     run.stop()
-    truth = g.MotionTruth(CAL_MOTION)
+    truth = g.MotionTruth(g.CAL_MOTION)
     epoch, _ = g.estimate_epoch([x for x in run.frames if x.rx_ts < cal["t_start"]], truth)
     before = check_values(run, truth, epoch, "ELLIPSE before", UNCAL_MAX_DEG, vel_rel=VEL_REL_UNCAL,
                           select=lambda x, i: x.rx_ts < cal["t_start"] and truth.t(i) >= 0.6,
@@ -567,7 +547,7 @@ def add_stair_points(run: Run) -> list[float]:
 
 def test_calibration_multipoint(bus, log):
     rx, _ = bus
-    scenario = sensor_scenario("cal-multipoint", MULTIPOINT_MOTION)
+    scenario = g.scenario_file(log, "cal-multipoint", MULTIPOINT_MOTION)
     run = Run(rx, log, "cal-multipoint", scenario=scenario)
     run.sleep_until(1.6)  # in the second hold
     cal = calibrate(run, "MULTIPOINT", 0, points=add_stair_points)
@@ -630,8 +610,8 @@ RAMP_SPEED_TOL_DPS = 5.0
 
 def test_self_calibration_on_a_replayed_speed_ramp(bus, log):
     rx, _ = bus
-    scenario = sensor_scenario("cal-ramp", RAMP_MOTION)
-    csv = g.simulate(write_scenario(log, scenario), log / "cal-ramp.csv")
+    scenario = g.scenario_file(log, "cal-ramp", RAMP_MOTION)
+    csv = g.simulate(scenario, log / "cal-ramp.csv")
     truth = g.Truth(csv)
     run = Run(rx, log, "cal-ramp", replay=csv)
     run.sleep_until(1.6)  # in the ramp (the first frame comes with the first samples)
@@ -682,7 +662,7 @@ STOP_MOTION = {"start_deg": 0.0, "repeat": False, "segments": [
 def test_self_calibration_refuses_a_stop_with_its_reason(bus, log):
     rx, _ = bus
     db = g.dbc()
-    run = Run(rx, log, "cal-stop", scenario=sensor_scenario("cal-stop", STOP_MOTION))
+    run = Run(rx, log, "cal-stop", scenario=g.scenario_file(log, "cal-stop", STOP_MOTION))
     run.sleep_until(1.5)  # 1 s (2 revolutions) of turning left before the stop
     c = run.client
     assert c.unlock().security_state == "UNLOCKED"

@@ -16,12 +16,6 @@ import vcan_harness as h
 
 EXIT_OK, EXIT_REFUSED, EXIT_NO_ANSWER = 0, 1, 3
 
-# A hold, then constant speed for as long as the test runs (what HARMONIC_CONSTANT_SPEED needs).
-CAL_MOTION = {"start_deg": 0.0, "repeat": False, "segments": [
-    {"type": "hold", "duration_s": 0.5},
-    {"type": "constant", "duration_s": 600.0, "speed_dps": 360.0},
-]}
-
 
 def ctl_argv(*args) -> list[str]:
     binary = g.build_tool("gateway/ctl/angle-gateway-ctl", "angle-gateway-ctl")
@@ -60,10 +54,7 @@ def test_gateway_not_running_is_no_answer_within_the_timeout():
 def gw():
     h.require_vcan("vcan0")
     log = h.log_dir_for("test_ctl")
-    scenario = {"base": "app-note", "name": "ctl", "motion": CAL_MOTION,
-                "sample_rate_hz": g.TEST_SAMPLE_RATE_HZ}
-    path = log / "ctl.scenario.toml"
-    path.write_text(g.scenario_toml(scenario))
+    path = g.scenario_file(log, "ctl", g.CAL_MOTION)
     with h.FrameCollector("vcan0") as rx:
         with g.Gateway(log, name="ctl", settings={"sim": {"scenario": str(path)}}) as gateway:
             gateway.wait_first_frame(rx)

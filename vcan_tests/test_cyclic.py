@@ -10,9 +10,6 @@ One gateway run (sim source, seed/key on): python-can and candump -L receive for
 commands in the middle put CalCommand/CalResponse frames (Intel and Motorola signals, floats)
 into the log. Run through scripts/vcan-run (CTest: vcan_e2e_cyclic)."""
 
-import json
-import math
-import subprocess
 import time
 
 from collections import Counter
@@ -32,7 +29,7 @@ def run():
     db = g.dbc()
     with h.Candump(log, "vcan0") as dump, h.FrameCollector("vcan0") as rx, \
             g.ReferenceSender(log) as reference:
-        with g.Gateway(log, settings={"sim": {"scenario": str(g.demo_scenario(log))}}) as gw:
+        with g.Gateway(log, settings={"sim": {"scenario": str(g.scenario_file(log, "demo", base="demo"))}}) as gw:
             first = gw.wait_first_frame(rx)
             start = rx.mark() - 1
             client = g.CalClient(rx, gw.secret)
@@ -53,7 +50,7 @@ def run():
         msgs = rx.messages(None, start)
         everything = rx.messages()  # from before the gateway started: its first frames too
     assert rc == 0, f"angle-gateway exited {rc} after SIGTERM:\n{gw_log}"
-    g.report(log, f"host load at start: {g.host_load()}")
+    g.report(log, f"host load at start: {h.host_load()}")
     return dict(log=log, db=db, msgs=msgs, first=first, responses=responses, records=records,
                 candump=frames, candump_path=dump.stdout_path, gw_log=gw_log, everything=everything,
                 stalls=stalls)
@@ -129,7 +126,7 @@ def test_cycle_time_and_gaps(run, name):
                                for a, d, s in gs) or "none"
     g.report(run["log"], f"{name}: {stats.describe(period)}; gaps > 3 periods: {fmt(own)}; "
              f"accounted for by the host: {fmt(excused)}; {run['stalls'].describe()}; host load "
-             f"{g.host_load()}")
+             f"{h.host_load()}")
     if name == "AngleData":
         # The gateway's own view, frame by frame: its deadline grid, catch-up, wake → send.
         audit = angle_audit(run)
@@ -137,7 +134,7 @@ def test_cycle_time_and_gaps(run, name):
         audit.assert_gateway_timing()
         host_skips = audit.excused_skips()
     else:
-        host_skips = sum(max(0, round(d / period) - 1) for _, d, _ in excused)
+        host_skips = g.periods_skipped(excused, period)
     # Frames expected in 10 s: the window must be filled, not just regular where it has frames
     # (deadlines the host made the gateway skip — a stall longer than a period — excepted).
     assert stats.count >= 0.9 * RUN_S / period - 1 - host_skips, f"{name}: only {stats.count + 1} frames in {RUN_S} s"
@@ -160,7 +157,7 @@ def test_timing_checks_catch_a_gateway_slowed_on_its_own_path():
     for delay_us, expect in ((3000, "wake → send median"), (50000, "no tick ran")):
         with h.FrameCollector("vcan0") as rx, g.ReferenceSender(log, f"reference-{delay_us}") as ref:
             with g.Gateway(log, f"slowed-{delay_us}", settings={
-                    "sim": {"scenario": str(g.demo_scenario(log))},
+                    "sim": {"scenario": str(g.scenario_file(log, "demo", base="demo"))},
                     "debug": {"tick_delay_us": delay_us}}) as gw:
                 first = gw.wait_first_frame(rx)
                 time.sleep(max(0.0, first.timestamp + 2.0 - time.time()))
@@ -255,7 +252,7 @@ OTHER_PER_TICK_MAX = 0.01
 
 
 def work_check(log, label, timing):
-    settings = {"sim": {"scenario": str(g.demo_scenario(log, f"work-{label}"))}}
+    settings = {"sim": {"scenario": str(g.scenario_file(log, f"work-{label}", base="demo"))}}
     short_c, short_w, _ = g.gateway_syscalls(log, f"work-{label}-short", settings, 1.5, timing=timing)
     long_c, long_w, text = g.gateway_syscalls(log, f"work-{label}-long", settings, 5.0, timing=timing)
     calls = g.steady_difference(short_c, long_c)
@@ -272,7 +269,7 @@ def work_check(log, label, timing):
     g.report(log, f"work per tick ({label}): {ticks} ticks, {frames} AngleData frames; "
              f"{total / ticks:.3f} calls per tick, {total / max(1, frames):.2f} per AngleData frame: "
              + ", ".join(f"{k} {v:.3f}" for k, v in sorted(per_tick.items(), key=lambda x: -x[1]))
-             + f"; the gateway's own count {own / ticks:.3f} per tick; host load {g.host_load()}")
+             + f"; the gateway's own count {own / ticks:.3f} per tick; host load {h.host_load()}")
     return dict(ticks=ticks, frames=frames, base=base, sends=sends, other=other, calls=calls,
                 clocks=clocks, clocks_expected=clocks_expected, total=total, own=own)
 
@@ -298,7 +295,7 @@ def test_work_counter_misses_no_system_call():
     # the work counters do not count.
     h.require_vcan("vcan0")
     log = h.log_dir_for("test_cyclic_work_strace")
-    settings = {"sim": {"scenario": str(g.demo_scenario(log, "work-strace"))}}
+    settings = {"sim": {"scenario": str(g.scenario_file(log, "work-strace", base="demo"))}}
     calls, work, _ = g.gateway_syscalls(log, "strace", settings, 3.0, strace=True, timing=True)
     counted = set(TARGET_PER_TICK) | {"clock_gettime", "send", "sendto", "sendmmsg", "recvmsg",
                                       "write"}

@@ -6,7 +6,6 @@ Diagnostics flag within one Diagnostics cycle and Status DEGRADED/FAULT; SIGTERM
 vcan_e2e_faults); needs CAP_NET_ADMIN on vcan0 (guest root in UML)."""
 
 import os
-import re
 import signal
 import statistics
 import time
@@ -41,14 +40,6 @@ def reference(log):
         yield ref
 
 
-def scenario_file(log, name, motion, extra=None):
-    s = {"base": "app-note", "name": name, "motion": motion, "sample_rate_hz": g.TEST_SAMPLE_RATE_HZ}
-    s.update(extra or {})
-    p = log / f"{name}.scenario.toml"
-    p.write_text(g.scenario_toml(s))
-    return p
-
-
 def angle_times(rx, since=0):
     return [m.timestamp for m in rx.messages(lambda m: m.arbitration_id == ANGLE, since)]
 
@@ -66,7 +57,7 @@ def ip(*args):
 
 def test_link_down_and_up_while_running(log, reference):
     with h.FrameCollector("vcan0") as rx, g.Gateway(
-            log, "link", settings={"sim": {"scenario": str(scenario_file(log, "link", TURNING))}},
+            log, "link", settings={"sim": {"scenario": str(g.scenario_file(log, "link", TURNING))}},
             timing=False) as gw:
         gw.wait_first_frame(rx)
         time.sleep(1.0)
@@ -92,7 +83,7 @@ def test_link_down_and_up_while_running(log, reference):
                         timeout=h.OBSERVER_WAIT_S, since=mark, what="the second after up")
             flowing = [t for t in angle_times(rx, mark) if first.timestamp <= t <= first.timestamp + 1.0]
             _, excused = g.gaps_not_excused(flowing, 3 * ANGLE_S, reference)
-            host_skips = sum(max(0, round(d / ANGLE_S) - 1) for _, d, _ in excused)
+            host_skips = g.periods_skipped(excused, ANGLE_S)
             n = len(flowing) - 1
             assert n >= 0.8 / ANGLE_S - host_skips, (
                 f"cycle {cycle}: only {n} AngleData frames in the second after up ({host_skips} "
@@ -114,7 +105,7 @@ def test_link_down_and_up_while_running(log, reference):
 def test_interface_deleted_and_added_again(log, reference):
     # Not in the issue's list, but issue 4 asks for it: a removed interface → keep running,
     # re-bind (a fresh socket) when it is back.
-    gw = g.Gateway(log, "relink", settings={"sim": {"scenario": str(scenario_file(log, "relink", TURNING))}},
+    gw = g.Gateway(log, "relink", settings={"sim": {"scenario": str(g.scenario_file(log, "relink", TURNING))}},
                    timing=False)
     try:
         with h.FrameCollector("vcan0") as rx:
@@ -146,27 +137,16 @@ def test_interface_deleted_and_added_again(log, reference):
         h.run(["ip", "link", "set", "dev", "vcan0", "up"], check=False)
 
 
-def work_samples(gw) -> list[tuple[int, int]]:
-    """(ticks, system calls) of every status line so far: the gateway's own work counters."""
-    return [(int(m.group(2)), int(m.group(1))) for m in
-            re.finditer(r"work (\d+) system calls in (\d+) ticks", gw.log())]
-
-
-def calls_per_tick(samples: list[tuple[int, int]]) -> float:
-    (t0, c0), (t1, c1) = samples[0], samples[-1]
-    return (c1 - c0) / max(1, t1 - t0)
-
-
 def test_saturated_tx_queue_sets_tx_overflow_and_recovers(log, reference):
     with h.FrameCollector("vcan0") as rx, g.Gateway(
-            log, "txq", settings={"sim": {"scenario": str(scenario_file(log, "txq", TURNING))},
+            log, "txq", settings={"sim": {"scenario": str(g.scenario_file(log, "txq", TURNING))},
                                   "log": {"status_interval_ms": 200}},
             timing=False) as gw:
         gw.wait_first_frame(rx)
         time.sleep(1.0)
-        n0 = len(work_samples(gw))
+        n0 = len(g.work_samples(gw.log()))
         time.sleep(2.0)
-        normal = work_samples(gw)[n0:]
+        normal = g.work_samples(gw.log())[n0:]
         before = [v["TxOverflow"] for _, v in diag_values(rx)]
         assert before and not any(before), "TxOverflow set before the flood"
         # vcan never blocks by itself (noqueue): a token bucket of ~780 frames/s (16-byte skbs)
@@ -181,9 +161,9 @@ def test_saturated_tx_queue_sets_tx_overflow_and_recovers(log, reference):
             flood = h.Process(["cangen", "vcan0", "-g", "0", "-i", "-x", "-I", "7FF", "-L", "8"],
                               log, name="cangen", observer=True)
             time.sleep(0.3)
-            n1 = len(work_samples(gw))
+            n1 = len(g.work_samples(gw.log()))
             time.sleep(2.0)
-            flooded = work_samples(gw)[n1:]
+            flooded = g.work_samples(gw.log())[n1:]
             flood.stop(signal.SIGINT)
             t_end = time.time()
             assert gw.alive(), f"the gateway died under the flood:\n{gw.log()}"
@@ -199,7 +179,7 @@ def test_saturated_tx_queue_sets_tx_overflow_and_recovers(log, reference):
         # During the flood, or the first frame after it (it reports its whole period's drops).
         flagged = [m.timestamp for m, v in during if v["TxOverflow"]] + [t for t, f in after[:1] if f]
         assert len(normal) >= 3 and len(flooded) >= 3, (normal, flooded, gw.log()[-2000:])
-        work_normal, work_flood = calls_per_tick(normal), calls_per_tick(flooded)
+        work_normal, work_flood = g.calls_per_tick(normal), g.calls_per_tick(flooded)
         g.report(log, f"TX flood 2 s: {len(during)} Diagnostics and {angle_during} AngleData frames "
                  f"got through, {len(flagged)} Diagnostics with TxOverflow=1; after: "
                  f"{[f for _, f in after]}; gateway work (its own system-call counters) "
@@ -212,7 +192,7 @@ def test_saturated_tx_queue_sets_tx_overflow_and_recovers(log, reference):
         # gateway skip — gaps over 3 periods it accounts for — excepted)
         recent = [t for t in angle_times(rx) if t > t_end + 0.5]
         _, excused = g.gaps_not_excused(recent, 3 * ANGLE_S, reference)
-        host_skips = sum(max(0, round(d / ANGLE_S) - 1) for _, d, _ in excused)
+        host_skips = g.periods_skipped(excused, ANGLE_S)
         assert len(recent) >= 0.8 * (recent[-1] - t_end - 0.5) / ANGLE_S - host_skips, (
             len(recent), host_skips)
         # No busy loop on ENOBUFS: the work per tick (counted, not timed: every refused frame
@@ -262,7 +242,7 @@ def test_sensor_faults_raise_their_flag_within_one_cycle(log, reference):
         start = FIRST_FAULT + k * FAULT_EVERY
         faults.append(dict(table, start_s=start, end_s=start + FAULT_LEN))
     end_s = FIRST_FAULT + len(FAULTS) * FAULT_EVERY
-    scenario = scenario_file(log, "faults", FAULT_MOTION, {
+    scenario = g.scenario_file(log, "faults", FAULT_MOTION, extra={
         "bridge": {"offset_sin_v": 0.0, "offset_cos_v": 0.0, "amplitude_mismatch": 0.0, "beta_deg": 0.0},
         "faults": faults})
     truth = g.MotionTruth(FAULT_MOTION)
@@ -340,7 +320,7 @@ def test_sensor_faults_raise_their_flag_within_one_cycle(log, reference):
 
 def test_sigterm_exits_0_within_100_ms(log, reference):
     external, own, host = [], [], []
-    scenario = str(scenario_file(log, "sigterm", TURNING))
+    scenario = str(g.scenario_file(log, "sigterm", TURNING))
     with h.FrameCollector("vcan0") as rx:
         for k in range(5):
             mark = rx.mark()
@@ -360,7 +340,7 @@ def test_sigterm_exits_0_within_100_ms(log, reference):
              + ", ".join(f"{s * 1e3:.1f}" for s in external)
              + " ms; the daemon's own figure: " + ", ".join(f"{x:.1f}" if x is not None else "?" for x in own)
              + " ms; host stall accounted for: " + ", ".join(f"{x * 1e3:.1f}" for x in host)
-             + f" ms; host load {g.host_load()}")
+             + f" ms; host load {h.host_load()}")
     # The daemon's own stop latency (signal to the end of main) for every run, and the one
     # measured from outside (which adds the guest's scheduling of two processes and exit_mmap,
     # 2–120 ms for a plain `sleep` under load, vcan_tests/DESIGN.md): its median.

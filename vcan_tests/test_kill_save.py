@@ -53,9 +53,7 @@ def test_sigkill_during_save_never_leaves_a_broken_calibration():
     log = h.log_dir_for("test_kill_save")
     rng = random.Random(SEED)
     store = log / "calibration.json"
-    scenario = log / "hold.scenario.toml"
-    scenario.write_text(g.scenario_toml({"base": "app-note", "name": "hold", "motion": HOLD,
-                                         "sample_rate_hz": g.TEST_SAMPLE_RATE_HZ}))
+    scenario = g.scenario_file(log, "hold", HOLD)
     settings = {"sim": {"scenario": str(scenario)}}
     diag_id = g.dbc().id("Diagnostics")
     expected = None  # {"old": (gen, zero, dir), "new": (gen, zero, dir)} from the previous trial
@@ -130,7 +128,7 @@ def test_sigkill_during_save_never_leaves_a_broken_calibration():
              f"{max(save_s) * 1e3:.1f}); kill {min(kill_after) * 1e3:.2f}–{max(kill_after) * 1e3:.2f} ms "
              f"after the SAVE frame ({ready[1]}; old ≤ {old_max * 1e3:.2f} ms, new ≥ "
              f"{new_min * 1e3:.2f} ms); start to first AngleData {statistics.median(starts):.2f} s median; "
-             f"host load {g.host_load()}")
+             f"host load {h.host_load()}")
     killer.stdin.close()
     assert len(outcomes) == TRIALS
     # The kills must have landed on both sides of the save's commit (else the trials did not

@@ -37,7 +37,7 @@ def gw():
     log = h.log_dir_for("test_refusals")
     with h.Candump(log, "vcan0") as dump, h.FrameCollector("vcan0") as rx, \
             g.ReferenceSender(log) as reference:
-        with g.Gateway(log, settings={"sim": {"scenario": str(g.demo_scenario(log))}}) as gateway:
+        with g.Gateway(log, settings={"sim": {"scenario": str(g.scenario_file(log, "demo", base="demo"))}}) as gateway:
             first = gateway.wait_first_frame(rx)
             client = g.CalClient(rx, gateway.secret)
             yield dict(log=log, rx=rx, client=client, gw=gateway, first=first, dump=dump,
@@ -265,7 +265,7 @@ def test_angle_stream_never_stopped(gw):
     audit = g.TimingAudit(records, frames, period, stalls, window=(ts[0] - 0.01, ts[-1]))
     g.report(gw["log"], f"AngleData over {span:.1f} s of refusals: {stats.describe(period)}; gaps "
              f"> 3 periods (s, ms, host stall ms): {fmt(own)}; accounted for by the host: "
-             f"{fmt(excused)}; host load {g.host_load()}")
+             f"{fmt(excused)}; host load {h.host_load()}")
     g.report(gw["log"], f"AngleData timing record: {audit.describe()}")
     assert span > 15
     assert len(ts) >= 0.9 * span / period - audit.excused_skips()

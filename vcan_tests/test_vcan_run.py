@@ -50,46 +50,41 @@ def guests_of(runner_pid: int) -> list[int]:
     return pids
 
 
-@pytest.fixture
-def workdir(request):
-    return h.log_dir_for(request.node.nodeid)
-
-
-def test_status_output_cwd_environment_and_nesting(workdir):
+def test_status_output_cwd_environment_and_nesting(logdir):
     probe = "spaces and 'quotes' \"double\" $dollar `tick`\nsecond line\t\\"
     script = (
         'printf "%s" "$AGW_PROBE" > probe.env; pwd > probe.cwd; '
         'echo "$AGW_VCAN_MODE $AGW_VCAN_IFACES" > probe.mode; '
         f'{RUNNER} -- sh -c \'echo "nested:$AGW_VCAN_MODE"\'; '
         'echo to-out; echo to-err >&2; exit 7')
-    p = vcan_run("--", "sh", "-c", script, cwd=workdir, env={"AGW_PROBE": probe})
+    p = vcan_run("--", "sh", "-c", script, cwd=logdir, env={"AGW_PROBE": probe})
     assert p.returncode == 7, p.stderr.decode()
-    mode = (workdir / "probe.mode").read_text().split()
+    mode = (logdir / "probe.mode").read_text().split()
     assert mode[0] in ("host", "uml") and "vcan0" in mode[1:], mode
     assert p.stdout.decode() == f"nested:{mode[0]}\nto-out\n"
     assert p.stderr.decode().endswith("to-err\n"), p.stderr.decode()
-    assert (workdir / "probe.env").read_text() == probe
-    assert (workdir / "probe.cwd").read_text().strip() == str(workdir)
+    assert (logdir / "probe.env").read_text() == probe
+    assert (logdir / "probe.cwd").read_text().strip() == str(logdir)
 
 
-def test_stdout_is_byte_exact(workdir):
+def test_stdout_is_byte_exact(logdir):
     # 1 MiB of random bytes (CR, LF, NUL ...) through the guest's tty: nothing may be translated.
-    p = vcan_run("--", "sh", "-c", "head -c 1048576 /dev/urandom | tee data.bin", cwd=workdir)
+    p = vcan_run("--", "sh", "-c", "head -c 1048576 /dev/urandom | tee data.bin", cwd=logdir)
     assert p.returncode == 0, p.stderr.decode()
-    data = (workdir / "data.bin").read_bytes()
+    data = (logdir / "data.bin").read_bytes()
     assert len(data) == 1048576
     assert p.stdout == data
 
 
-def test_missing_command_is_127(workdir):
-    p = vcan_run("--", "no-such-command-agw", cwd=workdir)
+def test_missing_command_is_127(logdir):
+    p = vcan_run("--", "no-such-command-agw", cwd=logdir)
     assert p.returncode == 127
     assert b"no-such-command-agw" in p.stderr
 
 
-def test_timeout_kills_the_guest(workdir):
+def test_timeout_kills_the_guest(logdir):
     t0 = time.monotonic()
-    proc = subprocess.Popen([RUNNER, "--timeout", "3", "--", "sleep", "600"], cwd=workdir,
+    proc = subprocess.Popen([RUNNER, "--timeout", "3", "--", "sleep", "600"], cwd=logdir,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     out, err = proc.communicate(timeout=BOOT_SLACK + 30)
     elapsed = time.monotonic() - t0
@@ -100,9 +95,9 @@ def test_timeout_kills_the_guest(workdir):
     assert guests_of(proc.pid) == []
 
 
-def test_sigterm_stops_the_guest_and_cleans_up(workdir):
+def test_sigterm_stops_the_guest_and_cleans_up(logdir):
     proc = subprocess.Popen([RUNNER, "--", "sh", "-c", "echo started; exec sleep 600"],
-                            cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            cwd=logdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert proc.stdout.readline() == b"started\n"
     t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
@@ -113,8 +108,8 @@ def test_sigterm_stops_the_guest_and_cleans_up(workdir):
     assert guests_of(proc.pid) == []
 
 
-def test_forced_host_mode_matches_the_host_kernel(workdir):
-    p = vcan_run("--mode", "host", "--", "sh", "-c", "echo $AGW_VCAN_MODE", cwd=workdir)
+def test_forced_host_mode_matches_the_host_kernel(logdir):
+    p = vcan_run("--mode", "host", "--", "sh", "-c", "echo $AGW_VCAN_MODE", cwd=logdir)
     if host_has_can():
         # A CAN-capable host: vcan0 is used or created (or the missing privilege is named).
         assert p.returncode == 0 and p.stdout == b"host\n" or b"CAP_NET_ADMIN" in p.stderr

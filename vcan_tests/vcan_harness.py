@@ -118,6 +118,18 @@ def log_dir_for(name: str) -> Path:
     return d
 
 
+def host_load() -> str:
+    """The load average (1/5/15 min) of the machine the tests run on: the host's (vcan-run
+    passes it into the guest as AGW_VCAN_HOST_LOADAVG), else this kernel's /proc/loadavg."""
+    v = os.environ.get("AGW_VCAN_HOST_LOADAVG")
+    if not v:
+        try:
+            v = Path("/proc/loadavg").read_text()
+        except OSError:
+            return "?"
+    return " ".join(v.split()[:3])
+
+
 def iface_exists(iface: str) -> bool:
     return Path(f"/sys/class/net/{iface}").exists()
 
@@ -141,25 +153,9 @@ def wait_until(cond: Callable[[], bool], timeout: float, what: str, interval: fl
         time.sleep(interval)
 
 
-# (start, end, program) in time.time() of every short command run() ran and of every Process
-# start (fork + exec, until Popen returned): in a UML guest an exec is 20–80 ms of
-# non-preemptible kernel time that stalls every other process, so timing checks can tell the
-# test's own execs from the program under test (see exec_windows_overlapping()).
-EXEC_LOG: list[tuple[float, float, str]] = []
-
-
-def exec_windows_overlapping(start: float, end: float, slack: float = 0.005) -> list[tuple[float, float, str]]:
-    """The EXEC_LOG entries overlapping [start, end] (each widened by `slack` after its end)."""
-    return [e for e in EXEC_LOG if e[0] < end and e[1] + slack > start]
-
-
 def run(argv: Sequence[str], timeout: float = 10.0, check: bool = True) -> subprocess.CompletedProcess:
     """Run a short command (ip, tc, cansend ...), capture its output, fail with it if check."""
-    t0 = time.time()
-    try:
-        p = subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout)
-    finally:
-        EXEC_LOG.append((t0, time.time(), Path(argv[0]).name))
+    p = subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout)
     if check and p.returncode != 0:
         raise AssertionError(f"{' '.join(argv)} exited {p.returncode}: {p.stderr.strip()}")
     return p
@@ -217,12 +213,6 @@ def parse_candump_line(line: str) -> Frame:
 
 def parse_candump_log(path: Path) -> list[Frame]:
     return [parse_candump_line(l) for l in Path(path).read_text().splitlines() if l.strip()]
-
-
-def frame_from_message(msg: can.Message, iface: str) -> Frame:
-    return Frame(timestamp=msg.timestamp, iface=iface, can_id=msg.arbitration_id,
-                 data=bytes(msg.data), extended=msg.is_extended_id, remote=msg.is_remote_frame,
-                 fd=msg.is_fd)
 
 
 # --------------------------------------------------------------------------------------------
@@ -361,14 +351,12 @@ class Process:
         full_env = dict(os.environ)
         if env:
             full_env.update(env)
-        t0 = time.time()
         with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
             self.popen = subprocess.Popen(self.argv, stdout=out, stderr=err,
                                           stdin=subprocess.DEVNULL, env=full_env, cwd=cwd,
                                           preexec_fn=lower_priority if observer
                                           else restore_priority)
         self.started = time.monotonic()
-        EXEC_LOG.append((t0, time.time(), self.name))
 
     @property
     def pid(self) -> int:
@@ -434,6 +422,15 @@ class Candump(Process):
 # Timing statistics
 
 
+def percentile(values: Sequence[float], p: float) -> float:
+    """The p-quantile (0 ≤ p ≤ 1) as the nearest-rank element of the sorted values (no
+    interpolation: every figure is a value that occurred); NaN when there are none."""
+    v = sorted(values)
+    if not v:
+        return float("nan")
+    return v[min(len(v) - 1, int(round(p * (len(v) - 1))))]
+
+
 @dataclasses.dataclass(frozen=True)
 class PeriodStats:
     count: int  # number of periods (frames - 1)
@@ -454,16 +451,14 @@ def period_stats(timestamps: Sequence[float], nominal: float) -> PeriodStats:
     if len(timestamps) < 3:
         raise AssertionError(f"need at least 3 timestamps for period statistics, got {len(timestamps)}")
     periods = [b - a for a, b in zip(timestamps, timestamps[1:])]
-    devs = sorted(abs(p - nominal) for p in periods)
-    p99 = devs[min(len(devs) - 1, int(round(0.99 * (len(devs) - 1))))]
+    devs = [abs(p - nominal) for p in periods]
     return PeriodStats(count=len(periods), mean=statistics.fmean(periods), min=min(periods),
-                       max=max(periods), p99_abs_dev=p99, max_abs_dev=devs[-1])
+                       max=max(periods), p99_abs_dev=percentile(devs, 0.99), max_abs_dev=max(devs))
 
 
 __all__ = [
-    "Candump", "EXEC_LOG", "Frame", "FrameCollector", "FrameTimeout", "PeriodStats", "Process",
-    "VcanUnavailable", "can_receivers", "iface_exists", "cansend", "exec_windows_overlapping", "frame_from_message",
-    "parse_candump_line",
-    "parse_candump_log", "period_stats", "require_vcan", "run", "log_dir_for", "vcan_mode",
-    "wait_until",
+    "Candump", "Frame", "FrameCollector", "FrameTimeout", "PeriodStats", "Process",
+    "VcanUnavailable", "can_receivers", "cansend", "host_load", "iface_exists", "log_dir_for",
+    "parse_candump_line", "parse_candump_log", "percentile", "period_stats", "require_vcan", "run",
+    "vcan_mode", "wait_until",
 ]

@@ -30,7 +30,6 @@ import csv
 import json
 import os
 import platform
-import re
 import signal
 import statistics
 import subprocess
@@ -41,15 +40,13 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve()
 REPO = HERE.parents[2]
-
-
-def pct(v, p):
-    v = sorted(v)
-    return v[min(len(v) - 1, int(round(p * (len(v) - 1))))] if v else float("nan")
+sys.path.insert(0, str(REPO / "vcan_tests"))
+import vcan_harness as h  # noqa: E402
 
 
 def summary(v) -> dict:
-    return dict(n=len(v), p50=pct(v, 0.5), p99=pct(v, 0.99), max=max(v) if v else float("nan"))
+    return dict(n=len(v), p50=h.percentile(v, 0.5), p99=h.percentile(v, 0.99),
+                max=max(v) if v else float("nan"))
 
 
 # =============================================================================================
@@ -57,9 +54,7 @@ def summary(v) -> dict:
 
 
 def guest_main(a) -> int:
-    sys.path.insert(0, str(REPO / "vcan_tests"))
-    import gateway_harness as g
-    import vcan_harness as h
+    import gateway_harness as g  # canmatrix: only in the guest
 
     h.require_vcan("vcan0")
     h.lower_priority()  # this process observes; the programs measured run at the original nice
@@ -108,12 +103,8 @@ def guest_main(a) -> int:
     def steady_per_tick(text: str) -> float:
         """System calls per tick by the gateway's own counters (its status lines, every 0.5 s)
         after the first 1.5 s (the timing record's clock is calibrated after 1 s)."""
-        samples = [(int(t), int(c)) for c, t in re.findall(r"work (\d+) system calls in (\d+) ticks", text)]
-        steady = [x for x in samples if x[0] >= 1500]
-        if len(steady) < 2:
-            return float("nan")
-        (t0, c0), (t1, c1) = steady[0], steady[-1]
-        return (c1 - c0) / max(1, t1 - t0)
+        steady = [x for x in g.work_samples(text) if x[0] >= 1500]
+        return g.calls_per_tick(steady) if len(steady) >= 2 else float("nan")
 
     def idle_block(seconds: float) -> dict:
         rx = Receiver("idle", [0x123], 10)
@@ -151,9 +142,9 @@ def guest_main(a) -> int:
                     syscalls_per_frame=info["syscalls"] / max(1, info["sent"]), policy=info["policy"],
                     received=len(rows), rx_drops=rx_info["socket_drops"])
 
-    scenario = log / "bench.scenario.toml"
-    scenario.write_text(g.scenario_toml({"base": "app-note", "name": "bench", "motion": {
-        "segments": [{"type": "constant", "duration_s": 1e5, "speed_dps": 360.0}]}}))
+    # At the base's own rate (10 kHz): the benchmark measures the deployed sample rate.
+    scenario = g.scenario_file(log, "bench", {"segments": [
+        {"type": "constant", "duration_s": 1e5, "speed_dps": 360.0}]}, sample_rate_hz=None)
 
     def gateway_block(n: int, cycle_ms: int, k: int, settle_s: float = 0.5, strace_s: float = 0.0) -> dict:
         rx = Receiver(f"gateway-{k}", [0x190], n + int((settle_s + 60) * 1000 / cycle_ms))
@@ -204,14 +195,14 @@ def guest_main(a) -> int:
                     late_frames=sum(1 for r in win_records if r.skipped),
                     skipped=sum(r.skipped for r in win_records),
                     lost=sum(1 for r in win_records if r.result == 0) - len(win),
-                    gap_p99_dev_ms=pct([abs(d - period) * 1e3 for d in gaps], 0.99),
+                    gap_p99_dev_ms=h.percentile([abs(d - period) * 1e3 for d in gaps], 0.99),
                     gap_max_ms=max(gaps) * 1e3 if gaps else float("nan"),
                     syscalls_per_tick=steady_per_tick(log_text),
                     syscalls_per_frame=steady_per_tick(log_text) * cycle_ms, work=work,
                     rx_drops=rx_info["socket_drops"], received=len(rows))
 
     print(f"run {a.run} ({'real-time' if a.realtime else 'normal policy'}): guest "
-          f"{platform.release()}, host load at boot {g.host_load()}", flush=True)
+          f"{platform.release()}, host load at boot {h.host_load()}", flush=True)
     out["blocks"].append(idle_block(3.0))
     per_block = max(1000, a.frames // a.blocks)
     for k in range(a.blocks):
@@ -219,8 +210,8 @@ def guest_main(a) -> int:
         out["blocks"].append(gateway_block(per_block, 1, k))
         s, gw = out["blocks"][-2], out["blocks"][-1]
         print(f"  block {k + 1}/{a.blocks}: sender {s['frames']} frames p99 "
-              f"{pct(s['latency_us'], .99):.0f} µs, gateway {gw['frames']} frames p99 "
-              f"{pct(gw['latency_us'], .99):.0f} µs", flush=True)
+              f"{h.percentile(s['latency_us'], .99):.0f} µs, gateway {gw['frames']} frames p99 "
+              f"{h.percentile(gw['latency_us'], .99):.0f} µs", flush=True)
 
     # strace: every call, over a short window (it slows the program: calls per frame hold).
     for n, name in ((a.strace_frames, "long"), (a.strace_frames // 10, "short")):
@@ -328,7 +319,7 @@ def host_main(a) -> int:
         for rt in modes:
             out = logs / f"run{run}-{'rt' if rt else 'normal'}.json"
             out.unlink(missing_ok=True)
-            load = " ".join(Path("/proc/loadavg").read_text().split()[:3])
+            load = h.host_load()
             print(f"== run {run}/{a.runs}, {'real-time (as deployed)' if rt else 'normal policy'}, "
                   f"host load {load}", flush=True)
             env = dict(os.environ, AGW_BINARY_DIR=str(build), AGW_SOURCE_DIR=str(REPO),
@@ -371,7 +362,7 @@ def host_main(a) -> int:
                     b["host_cpu_share"] = c / w
             data["idle_cpu_share"] = idle_rate
             data["clock_offset_s"] = offset
-            data["host_load_after"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
+            data["host_load_after"] = h.host_load()
             data["host_load_before"] = load
             out.write_text(json.dumps(data))
             results[rt].append(data)
@@ -395,15 +386,15 @@ def figures(data) -> dict:
     g_calls = sum(st_g.values())
     g_frames = st_g.get("sendto", 0) + st_g.get("sendmmsg", 0)
     f = {
-        "sender latency p50 (µs)": pct(sl, .5),
-        "sender latency p99 (µs)": pct(sl, .99),
-        "gateway latency p50 (µs)": pct(gl, .5),
-        "gateway latency p99 (µs)": pct(gl, .99),
-        "latency ratio p50 (gateway/sender)": pct(gl, .5) / pct(sl, .5),
-        "latency ratio p99 (gateway/sender)": pct(gl, .99) / pct(sl, .99),
-        "  gateway tick due → wake p99 (µs)": pct([x for b in gw for x in b["due_to_wake_us"]], .99),
-        "  gateway wake → send p99 (µs)": pct([x for b in gw for x in b["wake_to_send_us"]], .99),
-        "  gateway send → receive p99 (µs)": pct([x for b in gw for x in b["send_to_rx_us"]], .99),
+        "sender latency p50 (µs)": h.percentile(sl, .5),
+        "sender latency p99 (µs)": h.percentile(sl, .99),
+        "gateway latency p50 (µs)": h.percentile(gl, .5),
+        "gateway latency p99 (µs)": h.percentile(gl, .99),
+        "latency ratio p50 (gateway/sender)": h.percentile(gl, .5) / h.percentile(sl, .5),
+        "latency ratio p99 (gateway/sender)": h.percentile(gl, .99) / h.percentile(sl, .99),
+        "  gateway tick due → wake p99 (µs)": h.percentile([x for b in gw for x in b["due_to_wake_us"]], .99),
+        "  gateway wake → send p99 (µs)": h.percentile([x for b in gw for x in b["wake_to_send_us"]], .99),
+        "  gateway send → receive p99 (µs)": h.percentile([x for b in gw for x in b["send_to_rx_us"]], .99),
         "sender syscalls per frame (own count)": med("syscalls_per_frame", s),
         "gateway syscalls per frame (own count)": med("syscalls_per_frame", gw),
         "syscall ratio (gateway/sender)": med("syscalls_per_frame", gw) / med("syscalls_per_frame", s),

@@ -37,11 +37,6 @@ RUNNER = str(h.REPO / "scripts" / "vcan-run")
 FRAME = struct.Struct("=IB3x8s")
 
 
-def pct(values, p):
-    v = sorted(values)
-    return v[min(len(v) - 1, int(round(p * (len(v) - 1))))] if v else float("nan")
-
-
 def syscall_cost_us(n=20000):
     t = time.perf_counter()
     for _ in range(n):
