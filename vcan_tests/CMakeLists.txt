@@ -40,7 +40,7 @@ target_link_libraries(agw_vcan_kill_after_send PRIVATE agw_warnings)
 # CLI11's headers trip g++ 12's -Wnull-dereference (a false positive inside std::string).
 set_source_files_properties(tools/periodic_sender.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 
-# The end-to-end suite of issue 5: the real angle-gateway on vcan0, judged over CAN only.
+# The end-to-end suite: the real angle-gateway on vcan0, judged over CAN only.
 # --nice -19 raises the guest's scheduling priority on a busy host (needs CAP_SYS_NICE; without
 # it vcan-run says so and runs anyway): the timing checks judge the gateway, not the neighbours.
 set(AGW_VCAN_E2E_NICE "-19" CACHE STRING "vcan-run --nice for the end-to-end tests ('' = none)")

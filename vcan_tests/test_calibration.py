@@ -1,4 +1,4 @@
-"""Issue 5, items 2, 3 and 6: values against the simulated truth (sim and replay sources, before
+"""Values against the simulated truth (sim and replay sources, before
 and after calibration), calibration over CAN with each method (seed/key, START, progress, FINISH,
 result, SAVE), the restarted gateway loading the saved calibration, and the candump -L log of all
 of it decoding the same with dbc-tool and canmatrix.

@@ -1,4 +1,4 @@
-"""Issue 5, items 1 and 6: the cyclic frames of the real angle-gateway on vcan0 (period, gaps,
+"""The cyclic frames of the real angle-gateway on vcan0 (period, gaps,
 AliveCounter, the AUTOSAR E2E P11 check — all computed here, independently of the project's
 code), and a `candump -L` log of the run decoding to the same values with `dbc-tool decode
 --json` and with canmatrix.
@@ -19,7 +19,7 @@ import pytest
 import gateway_harness as g
 import vcan_harness as h
 
-RUN_S = 10.0  # the issue's window: "no gaps over 3 periods in 10 s"
+RUN_S = 10.0  # the requirement's window: no gap over 3 periods in 10 s
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +138,7 @@ def test_cycle_time_and_gaps(run, name):
     # Frames expected in 10 s: the window must be filled, not just regular where it has frames
     # (deadlines the host made the gateway skip — a stall longer than a period — excepted).
     assert stats.count >= 0.9 * RUN_S / period - 1 - host_skips, f"{name}: only {stats.count + 1} frames in {RUN_S} s"
-    # Issue: mean period within ±10 % of the DBC cycle time (beyond what those skips add) ...
+    # Mean period within ±10 % of the DBC cycle time (beyond what those skips add) ...
     assert abs(stats.mean - period) <= 0.10 * period + period * host_skips / stats.count, \
         f"{name}: {stats.describe(period)} ({host_skips} deadlines skipped for host stalls)"
     # ... and no gap over 3 periods in 10 s that the host does not account for.
@@ -216,7 +216,8 @@ def test_every_frame_passes_the_autosar_e2e_p11_check(run, name):
 
 
 def test_commands_were_answered(run):
-    # Sanity of the command traffic that item 6 decodes (one response each, as asked).
+    # Sanity of the command traffic that the candump log test decodes (one response each, as
+    # asked).
     r = run["responses"]
     assert [x.result for x in r] == ["ACK"] * 3, r
     assert r[0].named["ParameterIndex"] == "STORE_GENERATION" and r[0]["ParameterInteger"] == 0

@@ -1,4 +1,4 @@
-"""Issue 5, item 5: faults. `ip link set vcan0 down`/`up` (and `ip link del`/`add`) while the
+"""Faults. `ip link set vcan0 down`/`up` (and `ip link del`/`add`) while the
 gateway runs; a saturated TX queue (tc tbf qdisc + small txqueuelen + a cangen flood) →
 Diagnostics.TxOverflow, no crash, recovery; simulated sensor faults on a schedule → the matching
 Diagnostics flag within one Diagnostics cycle and Status DEGRADED/FAULT; SIGTERM → exit 0 within
@@ -94,7 +94,7 @@ def test_link_down_and_up_while_running(log, reference):
                              for a, b, _, x in results)
                  + f"; frames while down: {[c for _, _, c, _ in results]}; python-can receive "
                    f"errors: {len(rx.errors)}")
-        # Resumed within 1 s of the link coming up (the issue's limit), every time — plus what
+        # Resumed within 1 s of the link coming up (the requirement), every time — plus what
         # the reference sender shows the host did not run the guest meanwhile.
         assert all(a <= 1.0 + x for a, _, _, x in results), results
         assert all(c == 0 for _, _, c, _ in results), "AngleData received while the link was down?"
@@ -103,8 +103,8 @@ def test_link_down_and_up_while_running(log, reference):
 
 
 def test_interface_deleted_and_added_again(log, reference):
-    # Not in the issue's list, but issue 4 asks for it: a removed interface → keep running,
-    # re-bind (a fresh socket) when it is back.
+    # A removed interface: the gateway keeps running and re-binds (a fresh socket) when the
+    # interface is back.
     gw = g.Gateway(log, "relink", settings={"sim": {"scenario": str(g.scenario_file(log, "relink", TURNING))}},
                    timing=False)
     try:

@@ -1,4 +1,4 @@
-"""Issue 5, item 5 (last part): SIGKILL during a SAVE → the next start loads either the old or
+"""SIGKILL during a SAVE → the next start loads either the old or
 the new calibration, never a broken one — 100 trials, each one gateway process.
 
 Each trial: start the gateway on the store the previous trial left, check over CAN what it

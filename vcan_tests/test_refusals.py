@@ -1,4 +1,4 @@
-"""Issue 5, item 4: refusals over CAN. Every command while locked (guarded ones → NACK_LOCKED,
+"""Refusals over CAN. Every command while locked (guarded ones → NACK_LOCKED,
 the others answered as documented in gateway/commands/DESIGN.md), a wrong key and the lockout
 (three wrong keys → NACK_LOCKED_OUT for 10 s, even with the right key), malformed frames (every
 wrong DLC, unknown commands, bad arguments) → the documented NACK, each exactly once and with
@@ -28,7 +28,7 @@ GUARDED = [
     dict(Command="SET_ZERO", ZeroAngle=0.0),
     dict(Command="SET_DIRECTION", Direction="CW"),
 ]
-LOCKOUT_S = 10.0  # kLockoutDuration (issue 4: "three wrong keys lock out for 10 s")
+LOCKOUT_S = 10.0  # kLockoutDuration: three wrong keys lock out for 10 s
 
 
 @pytest.fixture(scope="module")
