@@ -26,7 +26,7 @@ agw_add_gtest(agw_source_hw_test
 agw_add_gtest(agw_source_hw_alloc_test SOURCES tests/hw_source_alloc_test.cpp
   LIBS agw_source_hw agw_test_counting_new)
 
-agw_add_benchmark(agw_source_hw_bench SOURCES tests/hw_bench.cpp LIBS agw_source_hw)
+agw_add_benchmark(agw_source_hw_bench SOURCES bench/hw_bench.cpp LIBS agw_source_hw)
 
 # ---- the IIO code against a real kernel driver (max1363 on i2c-stub) in the user-mode Linux
 # guest of scripts/vcan-run; not a unit test (it boots a kernel, ~10 s). Like every other test
