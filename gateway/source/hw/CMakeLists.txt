@@ -9,6 +9,9 @@ add_library(agw_source_hw STATIC
   edge_timeline.cpp
   turns_decoder.cpp
   turns_control.cpp
+  turns_channel.cpp
+  gpio_inputs.cpp
+  sleep_line.cpp
   pin_mapping.cpp
   hw_config.cpp
   hw_source.cpp)

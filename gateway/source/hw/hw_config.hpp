@@ -41,6 +41,14 @@ struct GpioLineConfig {
   bool active_low = false;
   LineRequest::Bias bias = LineRequest::Bias::kAsIs;
   [[nodiscard]] bool used() const noexcept { return offset >= 0; }
+  /// The request for this line (consumer "angle-gateway", not open-drain).
+  [[nodiscard]] LineRequest request() const noexcept {
+    LineRequest r;
+    r.offset = static_cast<unsigned>(offset);
+    r.active_low = active_low;
+    r.bias = bias;
+    return r;
+  }
 };
 
 struct TurnsConfig {

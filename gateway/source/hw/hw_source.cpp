@@ -1,15 +1,13 @@
 #include "gateway/source/hw/hw_source.hpp"
 
 #include <fmt/format.h>
-#include <sys/epoll.h>
-#include <sys/timerfd.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <utility>
 
 #include "gateway/source/hw/gpiod_chip.hpp"
@@ -17,77 +15,43 @@
 namespace agw::gateway::hw {
 namespace {
 
-constexpr std::size_t kEdgeScratch = 64;
-
 std::error_code errno_code() noexcept {
   return {errno, std::system_category()};
 }
 
-timespec to_timespec(std::int64_t ns) noexcept {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
-  ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
-  return ts;
-}
-
-LineRequest make_request(const GpioLineConfig& l) noexcept {
-  LineRequest r;
-  r.offset = static_cast<unsigned>(l.offset);
-  r.active_low = l.active_low;
-  r.bias = l.bias;
-  return r;
-}
-
 }  // namespace
-
-// The TURNS pin as its own drive: pulling low means giving up the edge request and requesting
-// the same line as an open-drain output; releasing means the reverse (uAPI v1 allows one
-// request per line).
-class HwSource::SharedTurnsLine final : public LineOutput {
- public:
-  explicit SharedTurnsLine(HwSource& src) noexcept : src_(src) {}
-  std::error_code set(bool level) noexcept override { return src_.shared_turns_set(level); }
-
- private:
-  HwSource& src_;
-};
 
 HwSource::HwSource(HwSourceConfig cfg, ChipOpener opener)
     : cfg_(std::move(cfg)),
       opener_(opener ? std::move(opener) : ChipOpener(&open_gpiod_chip)),
       name_("hw:" + cfg_.device),
       mapping_(PinMapping::make(cfg_.orientation, cfg_.counter_direction)),
-      timeline_(cfg_.edge_queue_capacity),
-      decoder_(cfg_.turns.pwm) {}
+      inputs_(cfg_.edge_queue_capacity),
+      turns_(cfg_.turns) {}
 
 HwSource::~HwSource() {
   stop();
 }
 
 int HwSource::poll_fd() const noexcept {
-  return cfg_.capture == CaptureMode::kBuffered ? epoll_fd_ : -1;
+  return cfg_.capture == CaptureMode::kBuffered ? poll_.fd() : -1;
 }
 
 std::uint32_t HwSource::take_flags() noexcept {
-  return std::exchange(flags_, 0u);
+  return std::exchange(flags_, 0u) | inputs_.take_flags() | turns_.take_flags() |
+         sleep_.take_flags();
 }
 
 HwCounters HwSource::hw_counters() const noexcept {
   HwCounters c = hw_;
-  const auto& s = decoder_.stats();
-  c.turns_glitches = s.glitches;
-  c.turns_bad_periods = s.bad_periods;
-  c.turns_ambiguous = s.ambiguous;
-  c.turns_carrier_losses = s.carrier_losses;
-  c.edges_lost += s.edges_lost;
-  c.turns_pulses = control_.pulses();
+  inputs_.add_counters(c);
+  turns_.add_counters(c);
+  sleep_.add_counters(c);
   return c;
 }
 
 TurnsState HwSource::turns_state() const noexcept {
-  if (!cfg_.turns.enabled) return TurnsState::kDisabled;
-  if (control_.busy()) return TurnsState::kDriving;
-  return decoder_.state();
+  return turns_.state();
 }
 
 // ---------------------------------------------------------------------------- start / stop
@@ -105,9 +69,8 @@ std::error_code HwSource::start(std::string& what) {
   name_ = fmt::format("hw:{}", iio_.dir_name());
   const std::size_t rec = std::max<std::size_t>(iio_.record_bytes(), 1);
   buf_.assign(rec * (cfg_.read_block_records + 1), std::byte{0});
-  scratch_.assign(kEdgeScratch, LineEdge{});
-  timeline_ = EdgeTimeline(cfg_.edge_queue_capacity);
-  decoder_ = TurnsPwmDecoder(cfg_.turns.pwm);
+  inputs_.reset(cfg_.edge_queue_capacity);
+  turns_.reset();
   rem_ = 0;
 
   if (auto ec = open_gpio(what)) {
@@ -119,7 +82,7 @@ std::error_code HwSource::start(std::string& what) {
     stop();
     return ec;
   }
-  if (iio_.fd() >= 0) epoll_add(iio_.fd());
+  poll_.add(iio_.fd());
 
   const double f = cfg_.capture == CaptureMode::kBuffered ? iio_.sampling_frequency_hz()
                                                           : cfg_.sampling_frequency_hz;
@@ -128,12 +91,7 @@ std::error_code HwSource::start(std::string& what) {
   has_last_ = false;
   skip_gap_ = true;
   lost_ = false;
-  asleep_ = false;
-  wake_at_ns_ = 0;
-  turns_quiet_until_ns_ = 0;
-  start_action_pending_ = cfg_.turns.enabled && cfg_.turns.at_start != TurnsStartAction::kNone;
-  turns_direct_ = false;
-  observe_until_ns_ = 0;
+  sleep_.reset();
   started_ = true;
   return {};
 }
@@ -144,286 +102,56 @@ std::error_code HwSource::open_gpio(std::string& what) {
   auto chip = opener_(cfg_.gpio_chip, what);
   if (!chip) return chip.error();
   chip_ = std::move(*chip);
-
-  const std::array<const GpioLineConfig*, 2> q = {&cfg_.q0, &cfg_.q1};
-  for (std::size_t i = 0; i < 2; ++i) {
-    if (!q[i]->used()) continue;
-    const LineRequest req = make_request(*q[i]);
-    std::expected<bool, std::error_code> v;
-    if (cfg_.latch_mode == LatchMode::kEdges) {
-      auto line = chip_->request_edges(req, what);
-      if (!line) return line.error();
-      q_edges_[i] = std::move(*line);
-      v = q_edges_[i]->value();
-    } else {
-      auto line = chip_->request_input(req, what);
-      if (!line) return line.error();
-      q_level_[i] = std::move(*line);
-      v = q_level_[i]->value();
-    }
-    if (!v) {
-      what = fmt::format("reading Q{} (GPIO line {} of {}) failed: {}", i, req.offset,
-                         chip_->name(), std::strerror(v.error().value()));
-      return HwErrc::kGpioUnavailable;
-    }
-    q_state_[i] = *v;
-  }
-  if (cfg_.turns.enabled) {
-    auto line = chip_->request_edges(make_request(cfg_.turns.line), what);
-    if (!line) return line.error();
-    turns_edges_ = std::move(*line);
-    if (cfg_.turns.drive.used()) {
-      LineRequest req = make_request(cfg_.turns.drive);
-      auto out = chip_->request_output(req, /*initial=*/true, what);
-      if (!out) return out.error();
-      turns_drive_ = std::move(*out);
-    } else {
-      turns_drive_ = std::make_unique<SharedTurnsLine>(*this);
-    }
-    control_ = TurnsPinControl(turns_drive_.get(), cfg_.turns.timing);
-  }
-  if (cfg_.sleep.used()) {
-    auto out = chip_->request_output(make_request(cfg_.sleep), /*initial=*/true, what);  // awake
-    if (!out) return out.error();
-    sleep_out_ = std::move(*out);
-  }
-  return {};
+  if (auto ec = inputs_.open(*chip_, cfg_, what)) return ec;
+  if (auto ec = turns_.open(*chip_, poll_, what)) return ec;
+  return sleep_.open(*chip_, cfg_.sleep, what);
 }
 
 std::error_code HwSource::open_loop_fds(std::string& what) {
-  epoll_fd_ = ::epoll_create1(EPOLL_CLOEXEC);
-  watchdog_fd_ = ::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
-  pulse_fd_ = ::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
-  if (epoll_fd_ < 0 || watchdog_fd_ < 0 || pulse_fd_ < 0) {
+  const bool polled = poll_.open();
+  const bool watched = watchdog_.open();
+  const bool timed = turns_.open_timer();
+  if (!polled || !watched || !timed) {
     const auto ec = errno_code();
     what = fmt::format("hw: epoll/timerfd: {}", std::strerror(ec.value()));
     return ec;
   }
-  itimerspec its{};
-  its.it_value = to_timespec(cfg_.watchdog_interval.count());
-  its.it_interval = its.it_value;
-  if (::timerfd_settime(watchdog_fd_, 0, &its, nullptr) < 0) {
+  if (!watchdog_.set_periodic(cfg_.watchdog_interval.count())) {
     const auto ec = errno_code();
     what = fmt::format("hw: timerfd_settime: {}", std::strerror(ec.value()));
     return ec;
   }
-  epoll_add(watchdog_fd_);
-  epoll_add(pulse_fd_);
-  for (auto& q : q_edges_) {
-    if (q) epoll_add(q->fd());
-  }
-  if (turns_edges_) epoll_add(turns_edges_->fd());
+  poll_.add(watchdog_.fd());
+  poll_.add(turns_.timer_fd());
+  inputs_.watch(poll_);
+  if (turns_.edges() != nullptr) poll_.add(turns_.edges()->fd());
   return {};
 }
 
 void HwSource::stop() noexcept {
-  if (control_.busy() && turns_drive_) (void)turns_drive_->set(true);  // never leave TURNS low
-  control_ = TurnsPinControl();
+  turns_.close();  // first: never leave TURNS pulled low
   iio_.close();
-  for (auto& q : q_edges_)
-    q.reset();
-  for (auto& q : q_level_)
-    q.reset();
-  turns_edges_.reset();
-  turns_out_.reset();
-  turns_drive_.reset();
-  sleep_out_.reset();
+  inputs_.close();
+  sleep_.close();
   chip_.reset();
-  for (int* fd : {&epoll_fd_, &watchdog_fd_, &pulse_fd_}) {
-    if (*fd >= 0) ::close(*fd);
-    *fd = -1;
-  }
+  poll_.close();
+  watchdog_.close();
   started_ = false;
 }
 
 // ---------------------------------------------------------------------------- helpers
 
-void HwSource::epoll_add(int fd) noexcept {
-  if (epoll_fd_ < 0 || fd < 0) return;
-  epoll_event ev{};
-  ev.events = EPOLLIN;
-  ev.data.fd = fd;
-  (void)::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev);
-}
-
-void HwSource::epoll_del(int fd) noexcept {
-  if (epoll_fd_ >= 0 && fd >= 0) (void)::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
-}
-
-void HwSource::arm_pulse_timer(std::int64_t now_ns) noexcept {
-  if (pulse_fd_ < 0) return;
-  itimerspec its{};
-  const std::int64_t deadline = control_.next_deadline();
-  if (deadline != TurnsPinControl::kNever) {
-    its.it_value = to_timespec(std::max<std::int64_t>(deadline - now_ns, 1));
-  }
-  (void)::timerfd_settime(pulse_fd_, 0, &its, nullptr);
-}
-
-void HwSource::drain_timers() noexcept {
-  std::uint64_t n = 0;
-  for (int fd : {watchdog_fd_, pulse_fd_}) {
-    if (fd >= 0) (void)!::read(fd, &n, sizeof n);
-  }
-}
-
-std::error_code HwSource::shared_turns_set(bool level) noexcept {
-  std::string what;  // rare action path: allocation accepted (see header)
-  if (!level) {
-    if (turns_edges_) epoll_del(turns_edges_->fd());
-    turns_edges_.reset();
-    LineRequest req = make_request(cfg_.turns.line);
-    req.open_drain = true;
-    auto out = chip_->request_output(req, /*initial=*/false, what);
-    if (!out) {
-      ++hw_.gpio_errors;
-      flags_ |= hw_flag::kGpioError;
-      return out.error();
-    }
-    turns_out_ = std::move(*out);
-    return {};
-  }
-  // Release the open-drain output first: un-requesting alone may leave the pin driven low
-  // until the input request switches its direction.
-  if (turns_out_) (void)turns_out_->set(true);
-  turns_out_.reset();
-  if (turns_edges_) return {};
-  auto line = chip_->request_edges(make_request(cfg_.turns.line), what);
-  if (!line) {
-    ++hw_.gpio_errors;
-    flags_ |= hw_flag::kGpioError;
-    return line.error();
-  }
-  turns_edges_ = std::move(*line);
-  epoll_add(turns_edges_->fd());
-  return {};
-}
-
 void HwSource::service_turns(std::int64_t now_ns) noexcept {
-  if (!cfg_.turns.enabled) return;
-  if (start_action_pending_) {
-    bool fire = false;
-    TurnsAction action = TurnsAction::kEnable;
-    switch (cfg_.turns.at_start) {
-      case TurnsStartAction::kNone:
-        start_action_pending_ = false;
-        break;
-      case TurnsStartAction::kEnable:
-        fire = true;
-        break;
-      case TurnsStartAction::kResetAndEnable:
-        fire = true;
-        action = TurnsAction::kResetAndEnable;
-        break;
-      case TurnsStartAction::kEnableIfNoCarrier:
-        if (observe_until_ns_ == 0) {
-          observe_until_ns_ =
-              now_ns +
-              decoder_.period_ns() * static_cast<std::int64_t>(cfg_.turns.pwm.lost_after_periods +
-                                                               cfg_.turns.pwm.confirm_periods + 2);
-        }
-        // Watch the carrier on the caller's clock, not on sample times: the first ADC block may
-        // take longer than the whole observation window. TURNS edges go straight to the
-        // decoder in this phase (turns_direct_).
-        turns_direct_ = true;
-        drain_gpio();
-        decoder_.advance_to(now_ns);
-        if (decoder_.count()) {
-          turns_direct_ = false;
-          start_action_pending_ = false;
-        } else if (now_ns >= observe_until_ns_) {
-          fire = true;
-        }
-        break;
-    }
-    if (fire) {
-      start_action_pending_ = false;
-      turns_direct_ = false;
-      if (control_.begin(action, now_ns)) {
-        ++hw_.gpio_errors;
-        flags_ |= hw_flag::kGpioError;
-      }
-      decoder_.reset();
-      arm_pulse_timer(now_ns);
-    }
-  }
-  if (control_.busy()) {
-    if (control_.service(now_ns)) {
-      ++hw_.gpio_errors;
-      flags_ |= hw_flag::kGpioError;
-    }
-    if (!control_.busy()) {
-      decoder_.reset();
-      turns_quiet_until_ns_ = control_.last_release_ns() + cfg_.turns.restart_delay.count();
-    }
-    arm_pulse_timer(now_ns);
-  }
-}
-
-void HwSource::apply_edge(const TimedEdge& e) noexcept {
-  if (e.role == LineRole::kTurns) {
-    if (e.t_ns >= turns_quiet_until_ns_ && !control_.busy()) decoder_.on_edge(e.t_ns, e.rising);
-    return;
-  }
-  const auto i = static_cast<std::size_t>(e.role);
-  if (q_state_[i] == e.rising) {
-    ++hw_.edges_lost;
-    flags_ |= hw_flag::kEdgesLost;
-  }
-  q_state_[i] = e.rising;
+  if (turns_.observe_carrier(now_ns)) drain_gpio();
+  turns_.service(now_ns);
 }
 
 void HwSource::drain_gpio() noexcept {
-  const std::array<std::pair<EdgeEventSource*, LineRole>, 3> src = {
-      {{q_edges_[0].get(), LineRole::kQ0},
-       {q_edges_[1].get(), LineRole::kQ1},
-       {turns_edges_.get(), LineRole::kTurns}}};
-  for (const auto& [line, role] : src) {
-    if (line == nullptr) continue;
-    for (;;) {
-      auto n = line->read_events(scratch_);
-      if (!n) {
-        ++hw_.gpio_errors;
-        flags_ |= hw_flag::kGpioError;
-        break;
-      }
-      for (std::size_t k = 0; k < *n; ++k) {
-        ++hw_.edges;
-        const TimedEdge e{scratch_[k].t_ns, role, scratch_[k].rising};
-        if (lost_ || (turns_direct_ && role == LineRole::kTurns)) {
-          apply_edge(e);  // no samples to merge with (ADC gone), or watching the carrier
-        } else if (has_last_ && e.t_ns <= last_t_ns_) {
-          ++hw_.late_edges;
-          flags_ |= hw_flag::kLateEdge;
-          apply_edge(e);
-        } else {
-          TimedEdge evicted{};
-          if (timeline_.push(e, evicted)) {
-            ++hw_.edge_queue_overflows;
-            apply_edge(evicted);
-          }
-        }
-      }
-      if (*n < scratch_.size()) break;
-    }
-  }
-}
-
-void HwSource::read_levels() noexcept {
-  for (std::size_t i = 0; i < 2; ++i) {
-    if (!q_level_[i]) continue;
-    auto v = q_level_[i]->value();
-    if (!v) {
-      ++hw_.gpio_errors;
-      flags_ |= hw_flag::kGpioError;
-      continue;
-    }
-    q_state_[i] = *v;
-  }
+  inputs_.drain(turns_, lost_, has_last_, last_t_ns_);
 }
 
 std::error_code HwSource::lose(std::int64_t now_ns, std::error_code why) noexcept {
-  epoll_del(iio_.fd());
+  poll_.remove(iio_.fd());
   iio_.close();
   rem_ = 0;
   lost_ = true;
@@ -432,8 +160,7 @@ std::error_code HwSource::lose(std::int64_t now_ns, std::error_code why) noexcep
   ++counters_.read_errors;
   flags_ |= hw_flag::kDeviceLost;
   // Edges queued for samples that will never come: apply them now.
-  timeline_.pop_until(std::numeric_limits<std::int64_t>::max(),
-                      [this](const TimedEdge& e) { apply_edge(e); });
+  inputs_.apply_all(turns_);
   return why;
 }
 
@@ -448,7 +175,7 @@ bool HwSource::try_reconnect(std::int64_t now_ns) noexcept {
     iio_.close();
     return false;
   }
-  epoll_add(iio_.fd());
+  poll_.add(iio_.fd());
   lost_ = false;
   rem_ = 0;
   last_data_ns_ = now_ns;
@@ -459,19 +186,13 @@ bool HwSource::try_reconnect(std::int64_t now_ns) noexcept {
 }
 
 bool HwSource::finish_sample(std::int64_t t_ns, TiPins& pins, calib::Sample& out) noexcept {
-  timeline_.pop_until(t_ns, [this](const TimedEdge& e) { apply_edge(e); });
-  if (cfg_.turns.enabled) {
-    decoder_.advance_to(t_ns);
-    const auto c = decoder_.count();
-    pins.has_count = c.has_value() && !control_.busy() && t_ns >= turns_quiet_until_ns_;
-    pins.count = c.value_or(0);
-    if (!pins.has_count) flags_ |= hw_flag::kTurnsInvalid;
-  }
-  pins.q0 = q_state_[0];
-  pins.q1 = q_state_[1];
+  inputs_.apply_until(t_ns, turns_);
+  turns_.count_at(t_ns, pins);
+  pins.q0 = inputs_.q0();
+  pins.q1 = inputs_.q1();
   has_last_ = true;
   last_t_ns_ = t_ns;
-  if (asleep_ || t_ns < wake_at_ns_) {
+  if (sleep_.drops(t_ns)) {
     ++hw_.dropped_asleep;
     return false;
   }
@@ -490,7 +211,8 @@ std::expected<std::size_t, std::error_code> HwSource::read(std::span<calib::Samp
     last_data_ns_ = now_ns;
     next_poll_ns_ = now_ns;
   }
-  drain_timers();
+  watchdog_.drain();
+  turns_.drain_timer();
   service_turns(now_ns);
   if (lost_ && !try_reconnect(now_ns)) {
     drain_gpio();
@@ -534,7 +256,7 @@ std::expected<std::size_t, std::error_code> HwSource::read_buffered(std::span<ca
   // GPIO after the ADC: an edge before a record's sample time is already queued by the kernel
   // when that record can be read (edges are stamped in the interrupt handler).
   drain_gpio();
-  read_levels();
+  inputs_.read_levels();
 
   const std::size_t total = rem_ + got;
   const std::size_t records = total / rec;
@@ -587,7 +309,7 @@ std::expected<std::size_t, std::error_code> HwSource::read_buffered(std::span<ca
 std::expected<std::size_t, std::error_code> HwSource::read_polled(std::span<calib::Sample> out,
                                                                   std::int64_t now_ns) noexcept {
   drain_gpio();
-  read_levels();
+  inputs_.read_levels();
   if (out.empty()) return 0;
   if (period_ns_ > 0) {
     if (now_ns < next_poll_ns_) return 0;
@@ -619,24 +341,12 @@ std::expected<std::size_t, std::error_code> HwSource::read_polled(std::span<cali
 
 std::error_code HwSource::turns_action(TurnsAction a, std::int64_t now_ns) noexcept {
   if (!started_) return SourceErrc::kNotStarted;
-  if (!cfg_.turns.enabled) return HwErrc::kConfigInvalid;
-  if (auto ec = control_.begin(a, now_ns)) return ec;
-  decoder_.reset();
-  arm_pulse_timer(now_ns);
-  return {};
+  return turns_.action(a, now_ns);
 }
 
 std::error_code HwSource::set_sleep(bool asleep, std::int64_t now_ns) noexcept {
   if (!started_) return SourceErrc::kNotStarted;
-  if (!sleep_out_) return HwErrc::kConfigInvalid;
-  if (auto ec = sleep_out_->set(!asleep)) {  // SLEEP is active low at the sensor
-    ++hw_.gpio_errors;
-    flags_ |= hw_flag::kGpioError;
-    return ec;
-  }
-  if (asleep_ && !asleep) wake_at_ns_ = now_ns + cfg_.wake_settle.count();
-  asleep_ = asleep;
-  return {};
+  return sleep_.set(asleep, now_ns, cfg_.wake_settle.count());
 }
 
 }  // namespace agw::gateway::hw

@@ -30,11 +30,14 @@
 #include <string>
 #include <vector>
 
-#include "gateway/source/hw/edge_timeline.hpp"
+#include "gateway/source/hw/gpio_inputs.hpp"
 #include "gateway/source/hw/gpio_lines.hpp"
 #include "gateway/source/hw/hw_config.hpp"
 #include "gateway/source/hw/hw_status.hpp"
 #include "gateway/source/hw/iio_device.hpp"
+#include "gateway/source/hw/loop_fds.hpp"
+#include "gateway/source/hw/sleep_line.hpp"
+#include "gateway/source/hw/turns_channel.hpp"
 #include "gateway/source/sample_source.hpp"
 
 namespace agw::gateway::hw {
@@ -70,20 +73,10 @@ class HwSource final : public SampleSource {
   std::error_code set_sleep(bool asleep, std::int64_t now_ns) noexcept;
 
  private:
-  class SharedTurnsLine;
-  friend class SharedTurnsLine;
-
   std::error_code open_gpio(std::string& what);
   std::error_code open_loop_fds(std::string& what);
-  std::error_code shared_turns_set(bool level) noexcept;
-  void epoll_add(int fd) noexcept;
-  void epoll_del(int fd) noexcept;
-  void arm_pulse_timer(std::int64_t now_ns) noexcept;
-  void drain_timers() noexcept;
   void service_turns(std::int64_t now_ns) noexcept;
   void drain_gpio() noexcept;
-  void apply_edge(const TimedEdge& e) noexcept;
-  void read_levels() noexcept;
   std::error_code lose(std::int64_t now_ns, std::error_code why) noexcept;
   bool try_reconnect(std::int64_t now_ns) noexcept;
   /// Completes one sample at time t (ns) from the pins; false when it is dropped.
@@ -103,27 +96,13 @@ class HwSource final : public SampleSource {
   std::vector<std::byte> buf_;
   std::size_t rem_ = 0;
 
-  std::unique_ptr<GpioChip> chip_;
-  std::array<std::unique_ptr<EdgeEventSource>, 2> q_edges_;
-  std::array<std::unique_ptr<LineReader>, 2> q_level_;
-  std::array<bool, 2> q_state_{};
-  std::unique_ptr<EdgeEventSource> turns_edges_;
-  std::unique_ptr<LineOutput> turns_out_;  ///< shared-line drive: used by SharedTurnsLine
-  std::unique_ptr<LineOutput> turns_drive_;
-  std::unique_ptr<LineOutput> sleep_out_;
-  std::vector<LineEdge> scratch_;
-  EdgeTimeline timeline_;
+  std::unique_ptr<GpioChip> chip_;  ///< outlives the lines of the three below (stop())
+  GpioInputs inputs_;
+  TurnsChannel turns_;
+  SleepLine sleep_;
 
-  TurnsPwmDecoder decoder_;
-  TurnsPinControl control_;
-  bool start_action_pending_ = false;
-  bool turns_direct_ = false;
-  std::int64_t observe_until_ns_ = 0;
-  std::int64_t turns_quiet_until_ns_ = 0;
-
-  int epoll_fd_ = -1;
-  int watchdog_fd_ = -1;
-  int pulse_fd_ = -1;
+  PollSet poll_;
+  TimerFd watchdog_;
 
   bool clock_known_ = false;
   std::int64_t last_data_ns_ = 0;
@@ -134,11 +113,9 @@ class HwSource final : public SampleSource {
   std::int64_t next_poll_ns_ = 0;
   bool lost_ = false;
   std::int64_t next_reconnect_ns_ = 0;
-  bool asleep_ = false;
-  std::int64_t wake_at_ns_ = 0;
 
   SourceCounters counters_{};
-  HwCounters hw_{};
+  HwCounters hw_{};  ///< the ADC's and the orchestration's; hw_counters() adds the units'
   std::uint32_t flags_ = 0;
 };
 
