@@ -222,6 +222,9 @@ def parse_candump_log(path: Path) -> list[Frame]:
 # How long a test waits for a frame it expects: the frames' kernel stamps judge the gateway;
 # this only bounds how late a busy host may run the (low-priority) observer.
 OBSERVER_WAIT_S = 20.0
+# How much longer a wait may last by the observer's own clock when no frame arrives to tell bus
+# time (FrameCollector.wait_count): a liveness cap, not a timing bound.
+OBSERVER_LAG_S = 120.0
 RECEIVE_BUFFER_BYTES = 16 << 20  # ≈ 30 s of the gateway's frames (≈ 500 B of skb each)
 
 
@@ -285,19 +288,26 @@ class FrameCollector:
     def wait_count(self, count: int, pred: Callable[[can.Message], bool] | None = None,
                    timeout: float = 1.0, since: int = 0, what: str = "") -> list[can.Message]:
         """The first `count` frames (from index `since`) matching pred; FrameTimeout if fewer
-        arrive within timeout seconds."""
-        deadline = time.monotonic() + timeout
+        arrive within timeout seconds of bus time: the wait ends when this collector has seen a
+        frame stamped (kernel receive stamp, the guest's CLOCK_REALTIME) more than `timeout`
+        after the wait began — the bus went on without the frame — or, when nothing arrives at
+        all, after timeout + OBSERVER_LAG_S of this observer's own clock. A collector that a
+        starved guest runs seconds late therefore never mistakes its own lag for a silent
+        gateway, and a gateway that does not answer still fails."""
+        bus_deadline = time.time() + timeout
+        deadline = time.monotonic() + timeout + OBSERVER_LAG_S
         with self._cv:
             while True:
                 found = [m for m in self._messages[since:] if pred is None or pred(m)]
                 if len(found) >= count:
                     return found[:count]
-                left = deadline - time.monotonic()
-                if left <= 0:
+                newest = self._messages[-1].timestamp if len(self._messages) > since else 0.0
+                left = min(deadline - time.monotonic(), 0.5)
+                if newest > bus_deadline or deadline - time.monotonic() <= 0:
                     tail = "; ".join(str(m) for m in self._messages[-3:]) or "none"
                     raise FrameTimeout(
                         f"{self.iface}: {len(found)} of {count} frames matching "
-                        f"{what or 'the predicate'} within {timeout} s "
+                        f"{what or 'the predicate'} within {timeout} s of bus time "
                         f"({len(self._messages) - since} frames arrived; last: {tail}; "
                         f"receive errors: {self.errors[-3:]})")
                 self._cv.wait(left)
