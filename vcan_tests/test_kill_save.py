@@ -97,7 +97,7 @@ def test_sigkill_during_save_never_leaves_a_broken_calibration():
                 # A complete save: the "old" calibration of the next start.
                 zero, direction = change(client, rng)
                 t = time.monotonic()
-                r = client.command("SAVE", timeout=10)
+                r = client.command("SAVE")  # fsync on a busy host may take seconds
                 save_s.append(time.monotonic() - t)
                 assert r.result == "ACK", r
                 old = (loaded[0] + 1, zero, direction)

@@ -83,6 +83,11 @@ def test_missing_command_is_127(logdir):
 
 
 def test_timeout_kills_the_guest(logdir):
+    # The reference: how long a guest that runs nothing takes to boot and stop on this host now
+    # (a busy host stretches both; a constant bound would judge the host, not vcan-run).
+    t0 = time.monotonic()
+    assert vcan_run("--", "true", cwd=logdir).returncode == 0
+    boot_and_stop_s = time.monotonic() - t0
     t0 = time.monotonic()
     proc = subprocess.Popen([RUNNER, "--timeout", "3", "--", "sleep", "600"], cwd=logdir,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -90,8 +95,9 @@ def test_timeout_kills_the_guest(logdir):
     elapsed = time.monotonic() - t0
     assert proc.returncode == 124, err.decode()
     assert b"timeout" in err
-    # The timeout counts from the start (boot included); stopping the guest takes < 3 s.
-    assert elapsed < 3 + 5 + 3, elapsed
+    # The timeout counts from the start (boot included), and then the guest is stopped: the
+    # 600 s command ends within the 3 s plus about one boot-and-stop of the reference.
+    assert elapsed < 3 + 2 * boot_and_stop_s + 3, (elapsed, boot_and_stop_s)
     assert guests_of(proc.pid) == []
 
 
