@@ -121,9 +121,15 @@ def test_wrong_keys_lock_out_for_ten_seconds(gw):
         time.sleep(0.5 if r.msg.timestamp - locked_out_at < LOCKOUT_S - 1 else 0.05)
     lockout = r.msg.timestamp - locked_out_at
     g.report(gw["log"], f"lockout lasted {lockout:.3f} s (probes: {len(probes)})")
-    # 10 s measured on the response stamps (same guest clock): ≥ 10 s, and over within 0.5 s
-    # (probe spacing 50 ms, command round trip in the guest a few ms, loop jitter).
-    assert LOCKOUT_S - 0.05 <= lockout <= LOCKOUT_S + 0.5, probes[-3:]
+    # 10 s measured on the response stamps (same guest clock): granted no earlier than 10 s, and
+    # no probe refused later than 10.5 s (command round trip in the guest a few ms, loop
+    # jitter) — the gateway's part. When the first probe after the lockout came is the test's
+    # (50 ms apart on an idle host; a starved guest runs the test seconds late): reported.
+    refused_last = max((t for t, result in probes if result != "ACK"), default=0.0)
+    assert lockout >= LOCKOUT_S - 0.05, probes[-3:]
+    assert refused_last <= LOCKOUT_S + 0.5, probes[-3:]
+    g.report(gw["log"], f"lockout: last refusal at {refused_last:.3f} s, first grant at "
+             f"{lockout:.3f} s")
     # After the lockout: the right key unlocks, and a guarded command is accepted.
     r = one_response(gw, Command="SEND_KEY", Key=c.key_for(int(r["Seed"])))
     assert (r.result, r.security_state) == ("ACK", "UNLOCKED"), r
