@@ -235,7 +235,11 @@ def test_candump_log_decodes_the_same_with_dbc_tool_and_canmatrix(run):
     missing = seen - logged
     assert not missing, f"{sum(missing.values())} frames python-can received are not in the log"
     assert summary["frames"] >= sum(seen.values())
-    assert summary["by_name"].get("AngleData", 0) >= 900
+    # ≥ 9 s of the 10 ms schedule in the log: frames sent, plus the deadlines the gateway skipped
+    # (by design, never sent late in a burst) while a busy host did not run the guest — those
+    # skips are judged by the timing tests, not here.
+    skipped = sum(r.skipped for r in run["records"])
+    assert summary["by_name"].get("AngleData", 0) + skipped >= 900, skipped
     assert summary["by_name"].get("Diagnostics", 0) >= 90
     assert summary["by_name"].get("CalCommand", 0) == 3 and summary["by_name"].get("CalResponse", 0) == 3
 
