@@ -343,7 +343,9 @@ def test_sigterm_exits_0_within_100_ms(log, reference):
              + f" ms; host load {h.host_load()}")
     # The daemon's own stop latency (signal to the end of main) for every run, and the one
     # measured from outside (which adds the guest's scheduling of two processes and exit_mmap,
-    # 2–120 ms for a plain `sleep` under load, vcan_tests/DESIGN.md): its median.
+    # 2–120 ms for a plain `sleep` under load, vcan_tests/DESIGN.md): its median, host stalls
+    # excepted.
     assert all(x is not None for x in own), "no 'stopped (exit status N), X ms' log line"
     assert all(x < 100.0 + 1e3 * e for x, e in zip(own, host)), (own, host)
-    assert statistics.median(external) < 0.100, external
+    # From outside, net of what the reference sender shows the host did not run the guest.
+    assert statistics.median(e - x for e, x in zip(external, host)) < 0.100, (external, host)
