@@ -536,6 +536,43 @@ void BM_RadarTrack_Encode_GeneratedCInlined(benchmark::State& state) {
 }
 BENCHMARK(BM_RadarTrack_Encode_GeneratedCInlined);
 
+// With the generator's *_is_in_range() checks: the like-for-like baseline of our encode, which
+// rounds and checks every value against its range.
+void BM_RadarTrack_Encode_GeneratedCRangeChecked(benchmark::State& state) {
+  namespace g = generated;
+  const MessageFixture<11> f(radar_track_message(), kRadarValues);
+  std::array<double, 11> v = kRadarValues;
+  std::array<std::uint8_t, 8> frame{};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(v);
+    generated::RadarTrack d{};
+    d.track_id = g::radar_track_u8_encode(v[0]);
+    d.status = g::radar_track_u8_encode(v[1]);
+    d.range = g::radar_track_range_encode(v[2]);
+    d.angle = g::radar_track_angle_encode(v[3]);
+    d.range_rate = g::radar_track_range_rate_encode(v[4]);
+    d.moving = g::radar_track_u8_encode(v[5]);
+    d.width = g::radar_track_width_encode(v[6]);
+    d.quality = g::radar_track_u8_encode(v[7]);
+    d.amplitude = g::radar_track_amplitude_encode(v[8]);
+    d.counter = g::radar_track_u8_encode(v[9]);
+    d.crc4 = g::radar_track_u8_encode(v[10]);
+    const bool ok =
+        g::radar_track_u8_is_in_range(d.track_id, 63) &&
+        g::radar_track_u8_is_in_range(d.status, 3) && g::radar_track_range_is_in_range(d.range) &&
+        g::radar_track_angle_is_in_range(d.angle) &&
+        g::radar_track_range_rate_is_in_range(d.range_rate) &&
+        g::radar_track_u8_is_in_range(d.moving, 1) && g::radar_track_u8_is_in_range(d.width, 15) &&
+        g::radar_track_u8_is_in_range(d.quality, 3) &&
+        g::radar_track_amplitude_is_in_range(d.amplitude) &&
+        g::radar_track_u8_is_in_range(d.counter, 15) && g::radar_track_u8_is_in_range(d.crc4, 15);
+    if (ok) g::radar_track_pack(frame.data(), &d, frame.size());
+    benchmark::DoNotOptimize(frame);
+  }
+  if (frame != f.frame) state.SkipWithError("baseline and codec disagree");
+}
+BENCHMARK(BM_RadarTrack_Encode_GeneratedCRangeChecked);
+
 void BM_RadarTrack_Encode_Handles(benchmark::State& state) {
   encode_handles(state, MessageFixture<11>(radar_track_message(), kRadarValues), kRadarValues);
 }

@@ -84,5 +84,20 @@ std::int8_t radar_track_amplitude_encode(double value) {
 std::uint8_t radar_track_u8_encode(double value) {
   return inlined::radar_track_u8_encode(value);
 }
+bool radar_track_u8_is_in_range(std::uint8_t value, std::uint8_t maximum) {
+  return inlined::radar_track_u8_is_in_range(value, maximum);
+}
+bool radar_track_range_is_in_range(std::uint16_t value) {
+  return inlined::radar_track_range_is_in_range(value);
+}
+bool radar_track_angle_is_in_range(std::int16_t value) {
+  return inlined::radar_track_angle_is_in_range(value);
+}
+bool radar_track_range_rate_is_in_range(std::int16_t value) {
+  return inlined::radar_track_range_rate_is_in_range(value);
+}
+bool radar_track_amplitude_is_in_range(std::int8_t value) {
+  return inlined::radar_track_amplitude_is_in_range(value);
+}
 
 }  // namespace agw::protocol::generated

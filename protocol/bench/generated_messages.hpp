@@ -59,6 +59,12 @@ std::int16_t radar_track_range_rate_encode(double value);
 std::uint8_t radar_track_width_encode(double value);
 std::int8_t radar_track_amplitude_encode(double value);
 std::uint8_t radar_track_u8_encode(double value);
+/// The generator's per-signal checks of the 8-bit-or-less unsigned fields, by their maximum.
+bool radar_track_u8_is_in_range(std::uint8_t value, std::uint8_t maximum);
+bool radar_track_range_is_in_range(std::uint16_t value);
+bool radar_track_angle_is_in_range(std::int16_t value);
+bool radar_track_range_rate_is_in_range(std::int16_t value);
+bool radar_track_amplitude_is_in_range(std::int8_t value);
 
 // ---- the same code, visible to the caller ----------------------------------------------------
 namespace inlined {
@@ -265,6 +271,22 @@ inline std::int8_t radar_track_amplitude_encode(double value) {
 }
 inline std::uint8_t radar_track_u8_encode(double value) {
   return static_cast<std::uint8_t>(round_away(value));
+}
+inline bool radar_track_u8_is_in_range(std::uint8_t value, std::uint8_t maximum) {
+  return value <= maximum;
+}
+inline bool radar_track_range_is_in_range(std::uint16_t value) {
+  return value <= 4095u;
+}
+inline bool radar_track_angle_is_in_range(std::int16_t value) {
+  return value >= -512 && value <= 511;
+}
+inline bool radar_track_range_rate_is_in_range(std::int16_t value) {
+  return value >= -1024 && value <= 1023;
+}
+inline bool radar_track_amplitude_is_in_range(std::int8_t value) {
+  (void)value;  // [-84|43.5] covers every raw value of the 8 bits: the generator's check is empty
+  return true;
 }
 }  // namespace inlined
 
