@@ -194,16 +194,18 @@ std::expected<MessageCodec, CodecError> MessageCodec::build(const dbc::Message& 
     }
     if (last_pos >= 8u * kFdMaxLen)
       return std::unexpected(CodecError{CodecErrc::kSignalBeyondFdFrame, i});
-    p.lsb_pos = static_cast<std::uint32_t>(p.big_endian ? last_pos : first_pos);
+    p.lsb_pos = static_cast<std::uint16_t>(p.big_endian ? last_pos : first_pos);
     p.first_byte = static_cast<std::uint8_t>(first_pos / 8);
     p.end_byte = static_cast<std::uint8_t>(last_pos / 8 + 1);
     p.nine_bytes = p.end_byte - p.first_byte == 9;
     p.first_word = p.end_byte <= 8;
     if (p.first_word) {
       p.shift0 = static_cast<std::uint8_t>(p.big_endian ? 63 - last_pos : first_pos);
-      p.left_shift = static_cast<std::uint8_t>(64 - p.shift0 - s.length);
-      p.right_shift = static_cast<std::uint8_t>(64 - s.length);
+      // Both shifts are < 64: shift0 + length ≤ 64 and length ≥ 1.
+      p.ctl = static_cast<std::uint32_t>(64 - p.shift0 - s.length) |
+              (static_cast<std::uint32_t>(64 - s.length) << 8);
     }
+    if (p.big_endian) p.ctl |= SignalPlan::kCtlMotorola;
     p.identity = s.factor == 1.0 && s.offset == 0.0;
     if (p.nine_bytes)
       p.shift9 = static_cast<std::uint8_t>(p.big_endian ? 7 - last_pos % 8 : first_pos % 8);
@@ -393,7 +395,7 @@ void MessageCodec::compile_frame_paths() {
     SignalPlan& p = plans_[i];
     const bool fast = p.first_word && p.type == dbc::ValueType::kInteger &&
                       p.switch_index == kNoSignal && (p.is_signed || p.length < 64);
-    p.one_load = fast;
+    if (fast) p.ctl |= SignalPlan::kCtlOneLoad;
     all_fast = all_fast && fast;
     has_switch = has_switch || signals[i].mux_role == dbc::MuxRole::kMultiplexor ||
                  signals[i].mux_role == dbc::MuxRole::kMultiplexedMultiplexor;
@@ -409,33 +411,30 @@ void MessageCodec::compile_frame_paths() {
   one_store_ = one_load_ && disjoint;
   if (!one_load_) return;
 
-  // The compiled whole-frame decode: the signals grouped by shape, each group a loop.
-  std::array<std::vector<std::uint16_t>, detail::kShapes> by_shape;
+  // The compiled whole-frame decode: one slot per signal, in DBC order.
+  bool any_intel = false;
+  bool any_motorola = false;
+  for (const SignalPlan& p : plans_)
+    (p.big_endian ? any_motorola : any_intel) = true;
+  slot_order_ = any_intel && any_motorola ? detail::kOrderMixed
+                : any_motorola            ? detail::kOrderMotorola
+                                          : detail::kOrderIntel;
+  slots_.resize(count);
   for (std::uint16_t i = 0; i < count; ++i) {
     const SignalPlan& p = plans_[i];
-    const std::uint8_t shape = (p.big_endian ? detail::kShapeMotorola : 0) |
-                               (p.is_signed ? detail::kShapeSigned : 0) |
-                               (p.identity ? 0 : detail::kShapeScaled);
-    by_shape[shape].push_back(i);
-  }
-  for (std::uint8_t shape = 0; shape < detail::kShapes; ++shape) {
-    if (by_shape[shape].empty()) continue;
-    detail::ShapeGroup& g = groups_[group_count_++];
-    g.shape = shape;
-    g.begin = static_cast<std::uint16_t>(slots_.size());
-    for (const std::uint16_t i : by_shape[shape]) {
-      const SignalPlan& p = plans_[i];
-      detail::FastSlot slot{p.factor, p.offset, i, p.left_shift, p.right_shift, p.has_choices};
-      if (p.has_choices && p.length <= 8) {
-        slot.dense_bits = p.length;
-        slot.dense_begin = static_cast<std::uint32_t>(dense_choices_.size());
-        for (std::uint64_t bits = 0; bits < (std::uint64_t{1} << p.length); ++bits)
-          dense_choices_.push_back(
-              choice_index_unchecked(i, p.is_signed ? sign_extend(bits, p.length) : bits));
-      }
-      slots_.push_back(slot);
+    detail::FastSlot& slot = slots_[i];
+    slot.factor = p.factor;
+    slot.offset = p.offset;
+    slot.extend_mask = p.extend_mask;
+    slot.ctl = p.ctl;
+    if (p.has_choices) slot.ctl |= detail::FastSlot::kSlotChoices;
+    if (p.has_choices && p.length <= 8) {
+      slot.ctl |= detail::FastSlot::kSlotDense | (std::uint32_t{p.length} << 24);
+      slot.dense_begin = static_cast<std::uint32_t>(dense_choices_.size());
+      for (std::uint64_t bits = 0; bits < (std::uint64_t{1} << p.length); ++bits)
+        dense_choices_.push_back(
+            choice_index_unchecked(i, p.is_signed ? sign_extend(bits, p.length) : bits));
     }
-    g.end = static_cast<std::uint16_t>(slots_.size());
   }
 }
 
@@ -713,30 +712,32 @@ bool MessageCodec::selects_something(const SignalPlan& switch_plan,
 
 namespace {
 
-/// Runs `body.template operator()<Signed, Scaled>(slots, word)` for every shape group: the
-/// compiled whole-frame decode of a one-load message.
+/// The raw pattern of a slot's signal. Order: the byte order of every signal of the message
+/// (kOrderIntel, kOrderMotorola), decided at build time, or kOrderMixed (a select per signal).
+template <std::uint8_t Order>
+[[gnu::always_inline]] inline std::uint64_t slot_raw(const detail::FastSlot& s, std::uint64_t le,
+                                                     std::uint64_t be) noexcept {
+  std::uint64_t w = le;
+  if constexpr (Order == detail::kOrderMotorola) w = be;
+  if constexpr (Order == detail::kOrderMixed)
+    w = (s.ctl & detail::SignalPlan::kCtlMotorola) ? be : le;
+  const auto top = static_cast<std::int64_t>(w << (s.ctl & 63u));
+  return static_cast<std::uint64_t>(top >> ((s.ctl >> 8) & 63u)) & s.extend_mask;
+}
+
+/// Runs body.template operator()<Order>() for the message's byte order.
 template <typename Body>
-void for_each_group(const detail::ShapeGroup* groups, std::uint8_t count,
-                    const detail::FastSlot* slots, std::uint64_t le, Body&& body) {
-  const std::uint64_t be = std::byteswap(le);
-  for (std::uint8_t g = 0; g < count; ++g) {
-    const detail::ShapeGroup& group = groups[g];
-    const std::uint64_t w = (group.shape & detail::kShapeMotorola) ? be : le;
-    const std::span<const detail::FastSlot> in(slots + group.begin, slots + group.end);
-    switch (group.shape & ~detail::kShapeMotorola) {
-      case 0:
-        body.template operator()<false, false>(in, w);
-        break;
-      case detail::kShapeSigned:
-        body.template operator()<true, false>(in, w);
-        break;
-      case detail::kShapeScaled:
-        body.template operator()<false, true>(in, w);
-        break;
-      default:
-        body.template operator()<true, true>(in, w);
-        break;
-    }
+[[gnu::always_inline]] inline void with_order(std::uint8_t order, Body&& body) {
+  switch (order) {
+    case detail::kOrderIntel:
+      body.template operator()<detail::kOrderIntel>();
+      break;
+    case detail::kOrderMotorola:
+      body.template operator()<detail::kOrderMotorola>();
+      break;
+    default:
+      body.template operator()<detail::kOrderMixed>();
+      break;
   }
 }
 
@@ -744,49 +745,53 @@ void for_each_group(const detail::ShapeGroup* groups, std::uint8_t count,
 
 void MessageCodec::decode_one_load(std::uint64_t le, std::size_t payload_size,
                                    DecodedFrame& frame) const {
-  // Written in place: resize() is a no-op when the frame last held as many signals.
-  frame.reserve(count_);  // a no-op once the frame has held this message
+  if (frame.signals.size() != count_) [[unlikely]] {
+    frame.reserve(count_);  // room for the general path's lists too
+    frame.signals.resize(count_);
+  }
   frame.length_mismatch = payload_size != message_.size;
   frame.unused_mux_values.clear();
   frame.truncated.clear();
-  frame.signals.resize(count_);
   DecodedSignal* out = frame.signals.data();
   const dbc::Signal* signals = message_.signals.data();
-  for_each_group(
-      groups_.data(), group_count_, slots_.data(), le,
-      [&]<bool Signed, bool Scaled>(std::span<const detail::FastSlot> in, std::uint64_t w) {
-        for (const detail::FastSlot& s : in) {
-          const std::uint64_t raw = detail::slot_raw<Signed>(s, w);
-          DecodedSignal& d = out[s.index];
-          d.handle = SignalHandle(s.index);
-          d.signal = signals + s.index;
-          d.raw = raw;
-          d.physical = detail::slot_physical<Scaled>(s, raw);
-          const std::string* choice = nullptr;
-          if (s.has_choices) {
-            if (s.dense_bits != 0) {
-              const std::uint16_t c =
-                  dense_choices_[s.dense_begin + (raw & ((1u << s.dense_bits) - 1))];
-              if (c != kNoChoice) choice = &signals[s.index].choices[c].text;
-            } else {
-              choice = choice_unchecked(s.index, raw);
-            }
-          }
-          d.choice = choice;
-        }
-      });
+  const detail::FastSlot* slots = slots_.data();
+  const std::uint16_t* dense = dense_choices_.data();
+  const std::uint64_t be = std::byteswap(le);
+  with_order(slot_order_, [&]<std::uint8_t Order>() {
+    for (std::uint16_t i = 0; i < count_; ++i) {
+      const detail::FastSlot& s = slots[i];
+      const std::uint64_t raw = slot_raw<Order>(s, le, be);
+      DecodedSignal& d = out[i];
+      d.handle = SignalHandle(i);
+      d.signal = signals + i;
+      d.raw = raw;
+      d.physical = static_cast<double>(static_cast<std::int64_t>(raw)) * s.factor + s.offset;
+      const std::string* choice = nullptr;
+      if (s.ctl & detail::FastSlot::kSlotChoices) {
+        std::uint16_t c;
+        if (s.ctl & detail::FastSlot::kSlotDense)
+          c = dense[s.dense_begin + (raw & ((std::uint64_t{1} << (s.ctl >> 24)) - 1))];
+        else
+          c = choice_index_unchecked(i, raw);
+        if (c != kNoChoice) choice = &signals[i].choices[c].text;
+      }
+      d.choice = choice;
+    }
+  });
 }
 
 void MessageCodec::decode_one_load(std::uint64_t le, SignalValue* values) const noexcept {
-  for_each_group(
-      groups_.data(), group_count_, slots_.data(), le,
-      [&]<bool Signed, bool Scaled>(std::span<const detail::FastSlot> in, std::uint64_t w) {
-        for (const detail::FastSlot& s : in) {
-          SignalValue& v = values[s.index];
-          v.handle = SignalHandle(s.index);
-          v.physical = detail::slot_physical<Scaled>(s, detail::slot_raw<Signed>(s, w));
-        }
-      });
+  const detail::FastSlot* slots = slots_.data();
+  const std::uint64_t be = std::byteswap(le);
+  with_order(slot_order_, [&]<std::uint8_t Order>() {
+#pragma GCC unroll 2
+    for (std::uint16_t i = 0; i < count_; ++i) {
+      const detail::FastSlot& s = slots[i];
+      const std::uint64_t raw = slot_raw<Order>(s, le, be);
+      values[i] = {SignalHandle(i),
+                   static_cast<double>(static_cast<std::int64_t>(raw)) * s.factor + s.offset};
+    }
+  });
 }
 
 template <typename OnSignal, typename OnBeyond>

@@ -222,7 +222,7 @@ class MessageCodec {
 
  private:
   MessageCodec() = default;
-  /// After the plans: selects_, SignalPlan::one_load, one_load_, one_store_.
+  /// After the plans: selects_, SignalPlan::kCtlOneLoad, one_load_, one_store_, slots_.
   void compile_frame_paths();
   [[nodiscard]] bool valid_handle(SignalHandle handle) const noexcept {
     return handle.index() < count_;
@@ -235,9 +235,11 @@ class MessageCodec {
   [[nodiscard]] std::optional<CodecError> access_error(
       std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept;
   // The general paths of the hot-path calls (short payloads, CAN FD, floats, multiplexing).
-  [[nodiscard]] std::expected<std::uint64_t, CodecError> decode_raw_general(
+  // The decodes are pure (they read, never write): a caller's loop over handles keeps the
+  // codec's and the payload's words in registers across the call on its cold branch.
+  [[nodiscard, gnu::pure]] std::expected<std::uint64_t, CodecError> decode_raw_general(
       std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept;
-  [[nodiscard]] std::expected<double, CodecError> decode_physical_general(
+  [[nodiscard, gnu::pure]] std::expected<double, CodecError> decode_physical_general(
       std::uint16_t index, std::span<const std::uint8_t> payload) const noexcept;
   [[nodiscard]] std::expected<EncodeStatus, CodecError> encode_physical_general(
       std::uint16_t index, double value, std::span<std::uint8_t> payload,
@@ -304,14 +306,13 @@ class MessageCodec {
   /// Every signal takes the one-load path: a payload that holds them all (≥ end_byte_) is
   /// decoded from one load (of its first 8 bytes, or of a short payload zero-extended).
   bool one_load_ = false;
-  /// one_load_: the signals grouped by shape (codec_plan.hpp), and the groups that are there.
+  /// one_load_: the compiled whole-frame decode, one slot per signal (codec_plan.hpp).
   std::vector<detail::FastSlot> slots_;
+  std::uint8_t slot_order_ = detail::kOrderMixed;  ///< detail::kOrder*: the signals' byte order
   /// Choice indices (into the signal's VAL_ table) of short one-load signals by bit pattern,
   /// kNoChoice where VAL_ names none. Indices, not pointers: a copied codec must not point into
   /// the message of the codec it was copied from.
   std::vector<std::uint16_t> dense_choices_;
-  std::array<detail::ShapeGroup, detail::kShapes> groups_{};
-  std::uint8_t group_count_ = 0;
   /// one_load_, and no two signals share a bit: a whole-frame encode of an 8-byte frame
   /// assembles the word in registers and stores it once.
   bool one_store_ = false;
@@ -356,25 +357,33 @@ class DatabaseCodec {
 
 AGW_CODEC_INLINE std::expected<std::uint64_t, CodecError> MessageCodec::decode_raw(
     SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
+  // The loads that do not depend on the handle come first, unconditionally: in a caller's loop
+  // over handles they are loop-invariant, and the compiler keeps them in registers.
+  const detail::SignalPlan* plans = plans_.data();
+  const bool full = payload.size() >= 8;
+  const std::uint64_t le = full ? detail::load_le(payload.data()) : 0;
   if (!valid_handle(handle)) [[unlikely]]
     return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
-  const detail::SignalPlan& p = plans_[handle.index()];
-  if (p.one_load && payload.size() >= 8) [[likely]] {
-    const std::uint64_t le = detail::load_le(payload.data());
-    return detail::fast_raw(p, le, std::byteswap(le));
-  }
+  const detail::SignalPlan& p = plans[handle.index()];
+  const std::uint32_t ctl = p.ctl;
+  if ((ctl & detail::SignalPlan::kCtlOneLoad) && full) [[likely]]
+    return detail::fast_raw(ctl, p.extend_mask, le, std::byteswap(le));
   return decode_raw_general(handle.index(), payload);
 }
 
 AGW_CODEC_INLINE std::expected<double, CodecError> MessageCodec::decode_physical(
     SignalHandle handle, std::span<const std::uint8_t> payload) const noexcept {
+  // The loads that do not depend on the handle come first, unconditionally: in a caller's loop
+  // over handles they are loop-invariant, and the compiler keeps them in registers.
+  const detail::SignalPlan* plans = plans_.data();
+  const bool full = payload.size() >= 8;
+  const std::uint64_t le = full ? detail::load_le(payload.data()) : 0;
   if (!valid_handle(handle)) [[unlikely]]
     return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
-  const detail::SignalPlan& p = plans_[handle.index()];
-  if (p.one_load && payload.size() >= 8) [[likely]] {
-    const std::uint64_t le = detail::load_le(payload.data());
-    return detail::fast_physical(p, detail::fast_raw(p, le, std::byteswap(le)));
-  }
+  const detail::SignalPlan& p = plans[handle.index()];
+  const std::uint32_t ctl = p.ctl;
+  if ((ctl & detail::SignalPlan::kCtlOneLoad) && full) [[likely]]
+    return detail::fast_physical(p, detail::fast_raw(ctl, p.extend_mask, le, std::byteswap(le)));
   return decode_physical_general(handle.index(), payload);
 }
 
@@ -398,7 +407,7 @@ AGW_CODEC_INLINE std::expected<EncodeStatus, CodecError> MessageCodec::encode_ph
   if (!valid_handle(handle)) [[unlikely]]
     return std::unexpected(CodecError{CodecErrc::kInvalidHandle});
   const detail::SignalPlan& p = plans_[handle.index()];
-  if (!p.one_load || payload.size() < 8) [[unlikely]]
+  if (!p.one_load() || payload.size() < 8) [[unlikely]]
     return encode_physical_general(handle.index(), value, payload, policy);
   EncodeStatus status = EncodeStatus::kExact;
   const auto raw = to_raw(handle, value, policy, &status);

@@ -36,11 +36,12 @@ struct alignas(64) SignalPlan {
   /// After the arithmetic shift of the field to the bottom: all ones for signed signals (already
   /// sign-extended), `length` low bits for unsigned ones (zero-extends).
   std::uint64_t extend_mask = 0;
-  std::uint8_t left_shift = 0;   ///< 64 − (shift0 + length): drops the bits above the field
-  std::uint8_t right_shift = 0;  ///< 64 − length: brings the field to bit 0
-  std::uint8_t shift0 = 0;       ///< LSB offset in the 8-byte word at byte 0 (first_word only)
-  bool big_endian = false;
-  bool one_load = false;     ///< read with fast_raw() from a payload of ≥ 8 bytes
+  /// What the one-load path needs besides the numbers, in one 32-bit load (one load per signal
+  /// instead of four): bits 0–5 the left shift, 64 − (shift0 + length), which drops the bits
+  /// above the field; bits 8–13 the right shift, 64 − length, which brings the field to bit 0;
+  /// kCtlMotorola; kCtlOneLoad (read with fast_raw() from a payload of ≥ 8 bytes).
+  std::uint32_t ctl = 0;
+  std::uint8_t shift0 = 0;   ///< LSB offset in the 8-byte word at byte 0 (first_word only)
   bool has_choices = false;  ///< choices_count != 0
   bool identity = false;     ///< factor 1, offset 0
   bool fast_encode = false;  ///< integer of ≤ 53 bits: encode rounds and checks in int64
@@ -53,7 +54,8 @@ struct alignas(64) SignalPlan {
   std::uint64_t raw_hi = 0;
   std::uint64_t mask = 0;  ///< `length` low bits set
   // ---- general path --------------------------------------------------------------------------
-  std::uint32_t lsb_pos = 0;  ///< Intel: start bit; Motorola: network bit number of the LSB
+  std::uint16_t lsb_pos = 0;  ///< Intel: start bit; Motorola: network bit number of the LSB
+  bool big_endian = false;    ///< Motorola (also kCtlMotorola in ctl)
   std::uint8_t length = 0;
   std::uint8_t first_byte = 0;  ///< lowest byte the signal touches
   std::uint8_t end_byte = 0;    ///< one past the highest byte: needs a payload of ≥ end_byte
@@ -70,50 +72,38 @@ struct alignas(64) SignalPlan {
   std::uint32_t selects_count = 0;
   std::uint32_t choices_begin = 0;  ///< into MessageCodec::choices_ (sorted by raw value)
   std::uint32_t choices_count = 0;
+
+  static constexpr std::uint32_t kCtlMotorola = 1u << 16;
+  static constexpr std::uint32_t kCtlOneLoad = 1u << 17;
+  [[nodiscard]] unsigned left_shift() const noexcept { return ctl & 63u; }
+  [[nodiscard]] unsigned right_shift() const noexcept { return (ctl >> 8) & 63u; }
+  [[nodiscard]] bool one_load() const noexcept { return (ctl & kCtlOneLoad) != 0; }
 };
 static_assert(sizeof(SignalPlan) == 128);
 
-/// One signal of a message whose signals all take the one-load path, in the compiled order of
-/// the whole-frame decode: grouped by shape (byte order, signedness, scaling), so that each
-/// group is a loop without a branch, over constants laid out contiguously.
+/// One signal of a message whose signals all take the one-load path, in DBC order: the
+/// compiled whole-frame decode is one loop without a branch on the layout over these 32-byte
+/// entries (shift, shift, mask, multiply-add; signed and unsigned, Intel and Motorola alike).
 struct FastSlot {
   double factor = 1.0;
   double offset = 0.0;
-  std::uint16_t index = 0;  ///< the signal
-  std::uint8_t left_shift = 0;
-  std::uint8_t right_shift = 0;
-  bool has_choices = false;
-  std::uint8_t dense_bits = 0;  ///< choices of a signal of ≤ 8 bits: a table of 2^length entries
-  std::uint32_t dense_begin = 0;  ///< into MessageCodec::dense_choices_, indexed by the bits
+  std::uint64_t extend_mask = 0;  ///< SignalPlan::extend_mask
+  /// SignalPlan::ctl plus kSlotChoices, kSlotDense and, for kSlotDense, the signal's length in
+  /// bits 24–31.
+  std::uint32_t ctl = 0;
+  /// kSlotDense: into MessageCodec::dense_choices_, indexed by the field bits.
+  std::uint32_t dense_begin = 0;
+
+  static constexpr std::uint32_t kSlotChoices = 1u << 18;  ///< the signal has VAL_ entries
+  static constexpr std::uint32_t kSlotDense = 1u << 19;    ///< ≤ 8 bits: a table of 2^length
 };
+static_assert(sizeof(FastSlot) == 32);
 
-/// Shapes of one-load signals: bit 0 Motorola, bit 1 signed, bit 2 scaled (not identity).
-inline constexpr std::uint8_t kShapeMotorola = 1;
-inline constexpr std::uint8_t kShapeSigned = 2;
-inline constexpr std::uint8_t kShapeScaled = 4;
-inline constexpr std::size_t kShapes = 8;
-
-struct ShapeGroup {
-  std::uint8_t shape = 0;
-  std::uint16_t begin = 0;  ///< into MessageCodec::slots_
-  std::uint16_t end = 0;
-};
-
-/// The raw pattern of a slot's signal from the word of its byte order.
-template <bool Signed>
-inline std::uint64_t slot_raw(const FastSlot& s, std::uint64_t w) noexcept {
-  if constexpr (Signed)
-    return static_cast<std::uint64_t>(static_cast<std::int64_t>(w << s.left_shift) >>
-                                      s.right_shift);
-  return (w << s.left_shift) >> s.right_shift;
-}
-
-template <bool Scaled>
-inline double slot_physical(const FastSlot& s, std::uint64_t raw) noexcept {
-  const auto v = static_cast<double>(static_cast<std::int64_t>(raw));
-  if constexpr (Scaled) return v * s.factor + s.offset;
-  return v;
-}
+/// The byte order of all signals of a one-load message: the whole-frame loop for one byte
+/// order reads one word, the mixed one selects per signal.
+inline constexpr std::uint8_t kOrderIntel = 0;
+inline constexpr std::uint8_t kOrderMotorola = 1;
+inline constexpr std::uint8_t kOrderMixed = 2;
 
 struct ChoiceEntry {
   std::int64_t value = 0;
@@ -142,10 +132,14 @@ inline void store_le(std::uint8_t* p, std::uint64_t v) noexcept {
 /// The raw pattern of a one-load signal from the little-endian word of bytes 0..7 and its byte
 /// swap: shifted up to drop the bits above, arithmetically down (sign-extends), masked
 /// (zero-extends unsigned signals). No branch on the layout.
+inline std::uint64_t fast_raw(std::uint32_t ctl, std::uint64_t extend_mask, std::uint64_t le,
+                              std::uint64_t be) noexcept {
+  const std::uint64_t w = (ctl & SignalPlan::kCtlMotorola) ? be : le;
+  const auto top = static_cast<std::int64_t>(w << (ctl & 63u));
+  return static_cast<std::uint64_t>(top >> ((ctl >> 8) & 63u)) & extend_mask;
+}
 inline std::uint64_t fast_raw(const SignalPlan& p, std::uint64_t le, std::uint64_t be) noexcept {
-  const std::uint64_t w = p.big_endian ? be : le;
-  const auto top = static_cast<std::int64_t>(w << p.left_shift);
-  return static_cast<std::uint64_t>(top >> p.right_shift) & p.extend_mask;
+  return fast_raw(p.ctl, p.extend_mask, le, be);
 }
 
 /// The physical value of a one-load signal's raw pattern: every such raw value fits int64.
@@ -160,9 +154,10 @@ inline std::optional<std::uint64_t> fast_round(const SignalPlan& p, double value
   const double r = p.identity ? value : (value - p.offset) / p.factor;
   if (!(std::fabs(r) < 4503599627370496.0)) [[unlikely]]
     return std::nullopt;
-  auto i = static_cast<std::int64_t>(r);  // truncation
-  const double d = r - static_cast<double>(i);
-  i += static_cast<std::int64_t>(d >= 0.5) - static_cast<std::int64_t>(d <= -0.5);
+  // Half away from zero: add the largest double below 0.5 with r's sign, truncate. Exact for
+  // |r| < 2^52 (r + 0.49999999999999994 rounds up to the next integer exactly when r's fraction
+  // is ≥ 0.5); the same as round_half_away().
+  const auto i = static_cast<std::int64_t>(r + std::copysign(0.49999999999999994, r));
   if (i < p.int_lo || i > p.int_hi) [[unlikely]]
     return std::nullopt;
   return static_cast<std::uint64_t>(i);
