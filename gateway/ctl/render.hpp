@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "gateway/ctl/cal_protocol.hpp"
+#include "gateway/ctl/session.hpp"
 #include "gateway/ctl/status_model.hpp"
 
 namespace agw::gateway::ctl {
@@ -75,5 +76,14 @@ struct ParameterRow {
 [[nodiscard]] std::string status_line(const StatusSnapshot& s);
 /// One JSON object per reading (JSON lines).
 [[nodiscard]] std::string status_json(const StatusSnapshot& s);
+
+/// The `--timing` report: one "timing: …" line per piece (ms, "[ctl]" or "[gateway]"), then the
+/// sum: the session, what it added beyond the collection and fit, the ctl's own part of that.
+[[nodiscard]] std::string timing_text(const SessionTiming& t);
+/// The same as one JSON object {"event": "timing", "session_ms", "collection_and_fit_ms",
+/// "added_ms", "round_trips_ms", "ctl_ms", "pieces": [{"what", "ctl", "ms", "from_s", "to_s"}]};
+/// from_s/to_s on CLOCK_REALTIME (steady time + realtime_offset), comparable with kernel stamps.
+[[nodiscard]] std::string timing_json(const SessionTiming& t,
+                                      std::chrono::nanoseconds realtime_offset);
 
 }  // namespace agw::gateway::ctl

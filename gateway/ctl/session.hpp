@@ -13,7 +13,8 @@
 //  - SIGINT/SIGTERM: an interruptible request returns kInterrupted at once; a non-interruptible
 //    one (SAVE, ABORT) keeps waiting and the signal stays pending (interrupt_pending()).
 //  - Every request is timed (sent → answered, CLOCK_MONOTONIC, plus the answer's kernel receive
-//    time) for the `--timing` report.
+//    time) for the `--timing` report; session_timing() splits a run into the ctl's own time and
+//    the time it waited for the gateway.
 #pragma once
 
 #include <chrono>
@@ -116,6 +117,39 @@ class Session {
   std::optional<std::uint8_t> waiting_index_;
   std::optional<Received> answer_;
 };
+
+/// Where the time of one run went (`--timing`): pieces in time order covering [started, ended]
+/// without overlap, each the ctl's own (start-up, from an answer to the next request, from the
+/// last answer to the end) or the gateway's (a request's round trip, the collection and fit).
+struct SessionTiming {
+  struct Piece {
+    std::string what;  ///< "start-up", "REQUEST_SEED round trip", "SEND_KEY → START_CALIBRATION"
+    SteadyTime from{}, to{};
+    bool ctl = false;  ///< the ctl's own time (else waiting for the gateway)
+    [[nodiscard]] std::chrono::nanoseconds length() const noexcept { return to - from; }
+  };
+  std::vector<Piece> pieces;
+  std::chrono::nanoseconds session{0};             ///< ended − started
+  std::chrono::nanoseconds collection_and_fit{0};  ///< the gateway's collection and fit
+  std::chrono::nanoseconds round_trips{0};         ///< the other waits for the gateway
+  std::chrono::nanoseconds ctl{0};                 ///< the ctl's own pieces
+  /// What the session adds beyond the gateway's collection and fit (round trips + the ctl's).
+  [[nodiscard]] std::chrono::nanoseconds added() const noexcept {
+    return session - collection_and_fit;
+  }
+};
+
+/// The collection and fit as the ctl saw it: from the answer that started it (START_CALIBRATION,
+/// FINISH) to END_OF_RESULTS, both when the ctl took the frame.
+struct FitWindow {
+  SteadyTime from{}, to{};
+};
+
+/// Splits [started, ended] into the gateway's waits (the requests' round trips, `fit`) and the
+/// ctl's own time between them. Round trips inside the fit window (ADD_POINT) belong to it.
+[[nodiscard]] SessionTiming session_timing(SteadyTime started,
+                                           const std::vector<RequestTiming>& requests,
+                                           std::optional<FitWindow> fit, SteadyTime ended);
 
 /// How an unlock ended.
 struct UnlockOutcome {

@@ -16,6 +16,8 @@ using namespace std::chrono_literals;
 
 /// Sends ABORT (not interruptible: the answer is awaited) and says how it went.
 int abort_calibration(Context& ctx, std::string_view why, int status) {
+  if (ctx.fit_from && !ctx.fit_window)
+    ctx.fit_window = FitWindow{*ctx.fit_from, ctx.session.link().now()};
   ctx.note("{}: sending ABORT", why);
   auto a = ctx.session.request({"ABORT", {}}, false);
   if (!a) {
@@ -124,6 +126,7 @@ std::expected<FitResult, int> await_fit(Context& ctx, Phase phase, bool multipoi
           if (a.figure) fit.figures.push_back(*a.figure);
           if (!a.ack) fit.outcome = a.result_name;
         } else if (a.kind == Answer::Kind::kEndOfResults) {
+          if (ctx.fit_from) ctx.fit_window = FitWindow{*ctx.fit_from, ev->unasked.received};
           view.end();
           fit.outcome = a.result_name.empty() ? fmt::format("Result {}", a.result)
                                               : std::string(a.result_name);
@@ -246,11 +249,18 @@ int conclude(Context& ctx, const FitResult& fit) {
   return kExitOk;
 }
 
+/// --timing: where the run's time went (stderr; --json: also a JSON line on stdout).
 void print_timing(Context& ctx) {
   if (!ctx.options.timing) return;
-  for (const RequestTiming& t : ctx.session.timings())
-    ctx.note("timing: {} answered after {:.3f} ms", t.command,
-             std::chrono::duration<double, std::milli>(t.answered - t.sent).count());
+  Link& link = ctx.session.link();
+  const SteadyTime end = link.now();
+  const auto offset = link.wall_now().time_since_epoch() -
+                      std::chrono::duration_cast<std::chrono::nanoseconds>(end.time_since_epoch());
+  const SessionTiming t =
+      session_timing(ctx.console.started, ctx.session.timings(), ctx.fit_window, end);
+  std::fputs(timing_text(t).c_str(), ctx.console.err);
+  std::fflush(ctx.console.err);
+  if (ctx.options.json) ctx.say("{}", timing_json(t, offset));
 }
 
 }  // namespace
@@ -276,6 +286,7 @@ int run_calibrate(Context& ctx) {
     ctx.say("START_CALIBRATION {}{}: {} (CalState {})", o.method,
             o.revolutions ? fmt::format(", {} rev", *o.revolutions) : std::string(),
             started->answer.result_name, started->answer.cal_state_name);
+  ctx.fit_from = started->received;
   if (ctx.session.take_interrupt()) return abort_calibration(ctx, "interrupted", kExitInterrupted);
   if (o.detach) {
     ctx.say(
@@ -296,11 +307,17 @@ int run_calibrate(Context& ctx) {
 int run_finish(Context& ctx) {
   auto r = guarded(ctx, {"FINISH", {}});
   if (!r) return r.error();
+  ctx.fit_from = r->received;
   if (!ctx.options.json)
     ctx.say("FINISH: {} (CalState {})", r->answer.result_name, r->answer.cal_state_name);
   auto fit = await_fit(ctx, Phase::kFitting, false, false);
-  if (!fit) return fit.error();
-  return conclude(ctx, *fit);
+  if (!fit) {
+    print_timing(ctx);
+    return fit.error();
+  }
+  const int st = conclude(ctx, *fit);
+  print_timing(ctx);
+  return st;
 }
 
 }  // namespace agw::gateway::ctl::detail

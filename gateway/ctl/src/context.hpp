@@ -27,6 +27,10 @@ struct Context {
   bool unlocked = false;           ///< this run unlocked (or found it unlocked)
   std::uint64_t frames_heard = 0;  ///< frames of any watched id
   std::uint64_t answers_heard = 0;
+  /// --timing: the answer that started the collection or fit, and its end (END_OF_RESULTS, or
+  /// the ABORT that ended it).
+  std::optional<SteadyTime> fit_from{};
+  std::optional<FitWindow> fit_window{};
 
   template <typename... A>
   void say(fmt::format_string<A...> f, A&&... a) {

@@ -348,4 +348,47 @@ std::string status_json(const StatusSnapshot& s) {
   return j.dump();
 }
 
+namespace {
+
+double ms_of(std::chrono::nanoseconds d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
+}  // namespace
+
+std::string timing_text(const SessionTiming& t) {
+  std::string out;
+  for (const auto& p : t.pieces)
+    out += fmt::format("timing: {:<40} {:>10.3f} ms  [{}]\n", p.what, ms_of(p.length()),
+                       p.ctl ? "ctl" : "gateway");
+  out += fmt::format(
+      "timing: session {:.3f} ms (main() to the end); beyond the collection and fit "
+      "({:.3f} ms) it added {:.3f} ms: {:.3f} ms waiting for answers, {:.3f} ms the ctl's own\n",
+      ms_of(t.session), ms_of(t.collection_and_fit), ms_of(t.added()), ms_of(t.round_trips),
+      ms_of(t.ctl));
+  return out;
+}
+
+std::string timing_json(const SessionTiming& t, std::chrono::nanoseconds realtime_offset) {
+  const auto real_s = [&](SteadyTime at) {
+    return std::chrono::duration<double>(at.time_since_epoch() + realtime_offset).count();
+  };
+  json pieces = json::array();
+  for (const auto& p : t.pieces)
+    pieces.push_back({{"what", p.what},
+                      {"ctl", p.ctl},
+                      {"ms", ms_of(p.length())},
+                      {"from_s", real_s(p.from)},
+                      {"to_s", real_s(p.to)}});
+  json j;
+  j["event"] = "timing";
+  j["session_ms"] = ms_of(t.session);
+  j["collection_and_fit_ms"] = ms_of(t.collection_and_fit);
+  j["added_ms"] = ms_of(t.added());
+  j["round_trips_ms"] = ms_of(t.round_trips);
+  j["ctl_ms"] = ms_of(t.ctl);
+  j["pieces"] = pieces;
+  return j.dump();
+}
+
 }  // namespace agw::gateway::ctl

@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 namespace agw::gateway::ctl {
 
 Failure Session::link_failure(const LinkFailure& f) {
@@ -137,6 +139,45 @@ std::expected<UnlockOutcome, Failure> unlock(Session& session, const Secret& sec
   auto sent = session.request({"SEND_KEY", {{"Key", static_cast<double>(*key)}}});
   if (!sent) return std::unexpected(sent.error());
   return UnlockOutcome{false, *sent};
+}
+
+SessionTiming session_timing(SteadyTime started, const std::vector<RequestTiming>& requests,
+                             std::optional<FitWindow> fit, SteadyTime ended) {
+  struct Wait {
+    std::string name;  ///< what it waited for (the request, or END_OF_RESULTS)
+    SteadyTime from, to;
+    bool fit;
+  };
+  std::vector<Wait> waits;
+  for (const RequestTiming& r : requests)
+    waits.push_back({r.command, r.sent, r.answered, false});
+  if (fit) waits.push_back({"END_OF_RESULTS", fit->from, fit->to, true});
+  std::stable_sort(waits.begin(), waits.end(),
+                   [](const Wait& a, const Wait& b) { return a.from < b.from; });
+  SessionTiming t;
+  SteadyTime cursor = started;
+  std::string after;  // the last thing received
+  const auto ctl_piece = [&](SteadyTime until, std::string_view next) {
+    if (until <= cursor) return;
+    t.pieces.push_back(
+        {after.empty() ? "start-up" : fmt::format("{} → {}", after, next), cursor, until, true});
+    t.ctl += until - cursor;
+    cursor = until;
+  };
+  for (const Wait& w : waits) {
+    if (w.to <= cursor) continue;  // inside an earlier wait (ADD_POINT during the collection)
+    ctl_piece(std::min(w.from, ended), w.fit ? "collecting" : w.name);
+    const SteadyTime to = std::min(w.to, ended);
+    if (to <= cursor) break;
+    t.pieces.push_back(
+        {w.fit ? std::string("collection and fit") : w.name + " round trip", cursor, to, false});
+    (w.fit ? t.collection_and_fit : t.round_trips) += to - cursor;
+    cursor = to;
+    after = w.name;
+  }
+  ctl_piece(ended, "end");
+  t.session = ended - started;
+  return t;
 }
 
 }  // namespace agw::gateway::ctl

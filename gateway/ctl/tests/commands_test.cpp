@@ -11,6 +11,7 @@
 
 #include "gateway/app/config.hpp"
 #include "gateway/ctl/options.hpp"
+#include "gateway/ctl/session.hpp"
 #include "gateway/ctl/tests/fake_gateway.hpp"
 #include "gateway/security/secret.hpp"
 #include "protocol/e2e.hpp"
@@ -435,6 +436,127 @@ TEST(Calibrate, UnlocksFirstWithAKeyFile) {
   EXPECT_EQ(o.status, kExitOk) << o.err;
   EXPECT_EQ(g.gw.sent_commands(),
             (std::vector<std::string>{"REQUEST_SEED", "SEND_KEY", "START_CALIBRATION", "SAVE"}));
+}
+
+TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
+  // Progress every 100 ms for ever: the gateway is alive, the collection does not end.
+  FakeGateway gw;
+  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+    const std::string c = testing::command_name(f);
+    if (c == "START_CALIBRATION") {
+      for (int i = 1; i <= 100; ++i)
+        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", "COLLECTING", "UNLOCKED",
+                            {{"Progress", 1}, {"CollectedRevolutions", 0.01}}),
+                   gw.clock + i * 100ms);
+      return {response(c, "ACK", "COLLECTING")};
+    }
+    return {response(c, "ACK", "IDLE")};
+  };
+  const Outcome o =
+      run_ctl(gw, {"calibrate", "--method", "ellipse", "--collect-timeout", "2", "--save"});
+  EXPECT_EQ(o.status, kExitNoAnswer) << o.err;
+  EXPECT_EQ(gw.sent_commands(), (std::vector<std::string>{"START_CALIBRATION", "ABORT"}));
+  EXPECT_NE(o.err.find("the collection did not end within 2 s"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("ABORT: ACK (CalState IDLE)"), std::string::npos) << o.err;
+}
+
+TEST(Calibrate, FitThatNeverEndsIsAbortedAtTheFitTimeout) {
+  // The collection ends (FITTING), then progress frames keep the link alive but no result comes.
+  FakeGateway gw;
+  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+    const std::string c = testing::command_name(f);
+    if (c == "START_CALIBRATION") {
+      for (int i = 1; i <= 100; ++i)
+        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", "FITTING", "UNLOCKED",
+                            {{"Progress", 100}, {"CollectedRevolutions", 1}}),
+                   gw.clock + i * 100ms);
+      return {response(c, "ACK", "COLLECTING")};
+    }
+    return {response(c, "ACK", "IDLE")};
+  };
+  const Outcome o = run_ctl(gw, {"calibrate", "--method", "ellipse", "--fit-timeout", "3"});
+  EXPECT_EQ(o.status, kExitNoAnswer) << o.err;
+  EXPECT_EQ(gw.sent_commands(), (std::vector<std::string>{"START_CALIBRATION", "ABORT"}));
+  EXPECT_NE(o.err.find("the fit did not end within 3 s"), std::string::npos) << o.err;
+}
+
+TEST(Calibrate, AbortTypedAtTheMultipointPromptSendsAbort) {
+  FakeGateway gw;
+  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+    const std::string c = testing::command_name(f);
+    return {response(c, "ACK", c == "ABORT" ? "IDLE" : "COLLECTING")};
+  };
+  gw.push_line("0");
+  gw.push_line("abort");
+  const Outcome o = run_ctl(gw, {"calibrate", "--method", "multipoint", "--no-save"});
+  EXPECT_EQ(o.status, kExitRefused) << o.err;
+  EXPECT_EQ(gw.sent_commands(),
+            (std::vector<std::string>{"START_CALIBRATION", "ADD_POINT", "ABORT"}));
+  EXPECT_NE(o.err.find("aborted by the user: sending ABORT"), std::string::npos) << o.err;
+}
+
+TEST(Calibrate, TimingSplitsTheRunIntoTheCtlsTimeAndTheGateways) {
+  CalibratingGateway g;
+  auto inner = g.gw.on_command;
+  g.gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+    const std::string c = testing::command_name(f);
+    if (c == "REQUEST_SEED") return {response(c, "ACK", "IDLE", "LOCKED", {{"Seed", 42}})};
+    if (c == "SEND_KEY") return {response(c, "ACK", "IDLE", "UNLOCKED")};
+    return inner(f);
+  };
+  const Outcome o = run_ctl(g.gw, {"-k", testing::write_key_file(), "--json", "--timing",
+                                   "calibrate", "--method", "ellipse", "--save"});
+  ASSERT_EQ(o.status, kExitOk) << o.err;
+  const auto line = o.out.find(R"({"event":"timing")");
+  ASSERT_NE(line, std::string::npos) << o.out;
+  const auto j = nlohmann::json::parse(o.out.substr(line, o.out.find('\n', line) - line));
+  std::vector<std::string> waits;
+  double sum = 0.0;
+  for (const auto& p : j["pieces"]) {
+    if (!p["ctl"].get<bool>()) waits.push_back(p["what"].get<std::string>());
+    sum += p["ms"].get<double>();
+  }
+  // The fake gateway's clock moves 100 µs per frame taken: each wait has a length, the ctl's
+  // own time is 0 on it.
+  EXPECT_EQ(waits, (std::vector<std::string>{"REQUEST_SEED round trip", "SEND_KEY round trip",
+                                             "START_CALIBRATION round trip", "collection and fit",
+                                             "SAVE round trip"}));
+  EXPECT_NEAR(sum, j["session_ms"].get<double>(), 1e-6);
+  EXPECT_NEAR(j["collection_and_fit_ms"].get<double>(), 0.6, 1e-6);  // 6 frames after START's
+  EXPECT_NEAR(j["added_ms"].get<double>(),
+              j["round_trips_ms"].get<double>() + j["ctl_ms"].get<double>(), 1e-6);
+  EXPECT_NE(o.err.find("timing: collection and fit"), std::string::npos) << o.err;
+}
+
+TEST(SessionTimingTest, CtlPiecesFillTheGapsBetweenTheGatewaysWaits) {
+  const SteadyTime t0{};
+  const auto at = [&](int ms) { return t0 + std::chrono::milliseconds(ms); };
+  const std::vector<RequestTiming> requests{{"REQUEST_SEED", at(10), at(12), {}},
+                                            {"SEND_KEY", at(13), at(15), {}},
+                                            {"START_CALIBRATION", at(16), at(18), {}},
+                                            {"ADD_POINT", at(100), at(102), {}},
+                                            {"SAVE", at(1020), at(1030), {}}};
+  const SessionTiming t = session_timing(t0, requests, FitWindow{at(18), at(1018)}, at(1031));
+  std::vector<std::pair<std::string, double>> pieces;
+  for (const auto& p : t.pieces)
+    pieces.emplace_back((p.ctl ? "ctl " : "gw ") + p.what,
+                        std::chrono::duration<double, std::milli>(p.length()).count());
+  EXPECT_EQ(pieces, (std::vector<std::pair<std::string, double>>{
+                        {"ctl start-up", 10},
+                        {"gw REQUEST_SEED round trip", 2},
+                        {"ctl REQUEST_SEED → SEND_KEY", 1},
+                        {"gw SEND_KEY round trip", 2},
+                        {"ctl SEND_KEY → START_CALIBRATION", 1},
+                        {"gw START_CALIBRATION round trip", 2},
+                        {"gw collection and fit", 1000},  // ADD_POINT inside it
+                        {"ctl END_OF_RESULTS → SAVE", 2},
+                        {"gw SAVE round trip", 10},
+                        {"ctl SAVE → end", 1}}));
+  EXPECT_EQ(t.session, 1031ms);
+  EXPECT_EQ(t.collection_and_fit, 1000ms);
+  EXPECT_EQ(t.round_trips, 16ms);
+  EXPECT_EQ(t.ctl, 15ms);
+  EXPECT_EQ(t.added(), 31ms);
 }
 
 TEST(Calibrate, MultipointAddsThePointsReadFromInputAndFinishes) {
