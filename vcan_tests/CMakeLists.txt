@@ -56,3 +56,6 @@ agw_add_vcan_pytest(NAME vcan_e2e_kill_save FILE ${CMAKE_CURRENT_SOURCE_DIR}/tes
 # angle-gateway-ctl against the real gateway (status, calibrate + SAVE, lock-out, no gateway).
 agw_add_vcan_pytest(NAME vcan_e2e_ctl FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_ctl.py
                     TIMEOUT 600 NICE "${AGW_VCAN_E2E_NICE}" ARGS ${e2e_pytest_args})
+# status --watch as an E2E receiver: AngleData at 1 kHz from the gateway, injected faulty frames.
+agw_add_vcan_pytest(NAME vcan_e2e_ctl_watch FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_ctl_watch.py
+                    TIMEOUT 600 NICE "${AGW_VCAN_E2E_NICE}" ARGS ${e2e_pytest_args})
