@@ -1,11 +1,17 @@
 """angle-gateway-ctl against the real angle-gateway on vcan0: a gateway that is not running (exit
 status 3 within the time-out), status (one reading, E2E checks), three wrong keys → the lock-out
-in words (before the calibration: an unlocked gateway's seed 0 says "already unlocked"), and a
-harmonic calibration with unlock and SAVE in one command, then params. Judged by the ctl's exit
-status and output only. Run through scripts/vcan-run (CTest: vcan_e2e_ctl)."""
+in words (before the calibration: an unlocked gateway's seed 0 says "already unlocked"), a
+harmonic calibration with unlock and SAVE in one command, then params; the time a calibration
+session adds beyond the gateway's collection and fit (`--timing`: the ctl's own part bounded,
+the rest reported); SIGINT/SIGTERM and the collection time-out during a calibration abort it
+(the gateway is IDLE afterwards); a gateway killed during one. Judged by the ctl's exit status
+and output only. Run through scripts/vcan-run (CTest: vcan_e2e_ctl); `status --watch` is in
+test_ctl_watch.py."""
 
 import json
+import os
 import signal
+import statistics
 import subprocess
 import time
 
@@ -113,9 +119,68 @@ def test_calibrate_unlock_and_save_in_one_command(gw):
     assert params["CalState"] == "SAVED", params
 
 
-def test_ctrl_c_during_a_calibration_aborts_it(gw):
-    p, out, err = start_calibration(gw, "ctl-sigint")
-    p.send_signal(signal.SIGINT)
+# The ctl's own work between an answer and its next request (decode the answer, print the
+# result, encode, send: a few system calls, tens of µs on a host; 0.2-22 ms in a UML guest at
+# load 16, where first-touch page faults and the SCHED_FIFO gateway's ticks come in): each such
+# step may take this much — the target's whole budget for what a session adds — beyond what the
+# host accounts for (the reference sender's stalls, vcan_tests/DESIGN.md "Timing"). The
+# start-up (DBC, socket, libcrypto) is reported, not bounded: exec and page faults in the guest
+# are the host's.
+CTL_GAP_MAX_S = 0.050
+# Sessions timed (AGW_CTL_TIMING_SESSIONS=20 for the figure in gateway/ctl/DESIGN.md).
+TIMING_SESSIONS = int(os.environ.get("AGW_CTL_TIMING_SESSIONS", "3"))
+
+
+def test_calibration_session_adds_little_beyond_the_collection_and_fit(gw):
+    sessions = []
+    with g.ReferenceSender(gw.log_dir, name="ctl-reference") as ref:
+        for _ in range(TIMING_SESSIONS):
+            t0 = time.monotonic()
+            r = ctl("-k", str(gw.key_path), "--json", "--timing", "calibrate", "--method",
+                    "ellipse", "--save")
+            wall = time.monotonic() - t0
+            assert r.returncode == EXIT_OK, (r.stdout, r.stderr, gw.log())
+            timing = [json.loads(line) for line in r.stdout.splitlines()
+                      if line.startswith('{"event":"timing"')]
+            assert len(timing) == 1, r.stdout
+            assert "timing: collection and fit" in r.stderr, r.stderr
+            sessions.append((timing[0], wall))
+        stalls = ref.stalls()
+    for t, wall in sessions:
+        print(f"session {t['session_ms']:.1f} ms (process {wall * 1e3:.1f} ms): " + ", ".join(
+            f"{p['what']} {p['ms']:.2f}" for p in t["pieces"]))
+    for t, _ in sessions:
+        pieces = t["pieces"]
+        waits = [p["what"] for p in pieces if not p["ctl"]]
+        # Unlocked by the earlier tests or not (seed 0: no SEND_KEY), the session is one command.
+        assert waits[0] == "REQUEST_SEED round trip", pieces
+        assert waits[-3:] == ["START_CALIBRATION round trip", "collection and fit",
+                              "SAVE round trip"], pieces
+        assert abs(sum(p["ms"] for p in pieces) - t["session_ms"]) < 0.01, t
+        assert abs(t["added_ms"] - t["round_trips_ms"] - t["ctl_ms"]) < 0.01, t
+        for p in pieces:  # from an answer to the next request: the ctl's own doing
+            if p["ctl"] and p["what"] not in ("start-up",) and not p["what"].endswith("→ end"):
+                excuse = stalls.excuse(p["from_s"], p["to_s"])
+                assert p["ms"] / 1e3 <= CTL_GAP_MAX_S + excuse, (p["what"], p, excuse,
+                                                                 stalls.describe())
+    med = {k: statistics.median(t[k] for t, _ in sessions)
+           for k in ("session_ms", "collection_and_fit_ms", "added_ms", "round_trips_ms",
+                     "ctl_ms")}
+    startup = statistics.median(p["ms"] for t, _ in sessions for p in t["pieces"]
+                                if p["what"] == "start-up")
+    wall = statistics.median(w for _, w in sessions) * 1e3
+    print(f"{len(sessions)} ellipse sessions (unlock, calibrate, save), medians: added "
+          f"{med['added_ms']:.1f} ms beyond the collection and fit ({med['collection_and_fit_ms']:.1f}"
+          f" ms): round trips {med['round_trips_ms']:.1f} ms, the ctl's own {med['ctl_ms']:.1f} ms "
+          f"(start-up in main() {startup:.1f} ms); process wall time {wall:.1f} ms, so "
+          f"{wall - med['session_ms']:.1f} ms before main() and after; load "
+          f"{os.getloadavg()[0]:.1f}; {stalls.describe()}")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_during_a_calibration_aborts_it(gw, sig):
+    p, out, err = start_calibration(gw, f"ctl-{sig.name.lower()}")
+    p.send_signal(sig)
     rc = p.wait(timeout=60)
     assert rc == 130, (out.read_text(), err.read_text())
     assert "interrupted: sending ABORT" in err.read_text(), err.read_text()
@@ -123,6 +188,19 @@ def test_ctrl_c_during_a_calibration_aborts_it(gw):
     r = ctl("--json", "params")
     assert r.returncode == EXIT_OK, r.stderr
     assert json.loads(r.stdout)["CalState"] == "IDLE", r.stdout  # not collecting any more
+
+
+def test_collection_time_out_aborts_the_calibration(gw):
+    # 50 revolutions at 360 deg/s take 50 s; the ctl gives up after 1 s and aborts.
+    r = ctl("-k", str(gw.key_path), "calibrate", "--method", "harmonic", "--revolutions", "50",
+            "--collect-timeout", "1", "--no-save")
+    assert r.returncode == EXIT_NO_ANSWER, (r.stdout, r.stderr)
+    assert "the collection did not end within 1 s" in r.stderr, r.stderr
+    assert "time-out: sending ABORT" in r.stderr, r.stderr
+    assert "ABORT: ACK (CalState IDLE)" in r.stderr, r.stderr
+    p = ctl("--json", "params")
+    assert p.returncode == EXIT_OK, p.stderr
+    assert json.loads(p.stdout)["CalState"] == "IDLE", p.stdout  # not collecting any more
 
 
 def test_gateway_killed_during_a_calibration_is_no_answer(gw):

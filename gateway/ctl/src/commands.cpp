@@ -366,6 +366,10 @@ int run_on(const Options& options, Console& console, const protocol::dbc::Databa
       return kExitUsage;
     }
     ctx.secret = std::move(*secret);
+    // libcrypto loads its configuration and providers at the first HMAC (65-330 ms in a loaded
+    // UML guest, far longer than an answer's round trip): done here, in the start-up, so that
+    // no wait for the gateway and no step between an answer and the next request carries it.
+    (void)compute_key(*ctx.secret, 0);
   }
   session.set_frame_observer([&](const protocol::CanFrame&, WallTime) { ++ctx.frames_heard; });
   switch (options.command) {

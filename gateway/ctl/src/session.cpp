@@ -124,10 +124,7 @@ std::expected<SessionEvent, Failure> Session::next_unasked(SteadyTime deadline, 
 }
 
 std::expected<UnlockOutcome, Failure> unlock(Session& session, const Secret& secret) {
-  // libcrypto loads its providers lazily (tens of ms in a UML guest): done while the seed's
-  // answer travels, not after it.
-  const auto warm_up = [&secret] { (void)compute_key(secret, 0); };
-  auto seed = session.request({"REQUEST_SEED", {}}, true, warm_up);
+  auto seed = session.request({"REQUEST_SEED", {}});
   if (!seed) return std::unexpected(seed.error());
   if (!seed->answer.ack) return UnlockOutcome{false, *seed};
   if (seed->answer.seed.value_or(0) == 0) return UnlockOutcome{true, *seed};
