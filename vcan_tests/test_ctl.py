@@ -173,8 +173,8 @@ def test_calibration_session_adds_little_beyond_the_collection_and_fit(gw):
           f"{med['added_ms']:.1f} ms beyond the collection and fit ({med['collection_and_fit_ms']:.1f}"
           f" ms): round trips {med['round_trips_ms']:.1f} ms, the ctl's own {med['ctl_ms']:.1f} ms "
           f"(start-up in main() {startup:.1f} ms); process wall time {wall:.1f} ms, so "
-          f"{wall - med['session_ms']:.1f} ms before main() and after; load "
-          f"{os.getloadavg()[0]:.1f}; {stalls.describe()}")
+          f"{wall - med['session_ms']:.1f} ms before main() and after (exec, loading, "
+          f"subprocess); {stalls.describe()}")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
