@@ -143,6 +143,7 @@ struct SessionTiming {
 /// FINISH) to END_OF_RESULTS, both when the ctl took the frame.
 struct FitWindow {
   SteadyTime from{}, to{};
+  std::string end = "END_OF_RESULTS";  ///< what ended it (or the ABORT's reason)
 };
 
 /// Splits [started, ended] into the gateway's waits (the requests' round trips, `fit`) and the

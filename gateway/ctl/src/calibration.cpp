@@ -17,7 +17,7 @@ using namespace std::chrono_literals;
 /// Sends ABORT (not interruptible: the answer is awaited) and says how it went.
 int abort_calibration(Context& ctx, std::string_view why, int status) {
   if (ctx.fit_from && !ctx.fit_window)
-    ctx.fit_window = FitWindow{*ctx.fit_from, ctx.session.link().now()};
+    ctx.fit_window = FitWindow{*ctx.fit_from, ctx.session.link().now(), fmt::format("{}", why)};
   ctx.note("{}: sending ABORT", why);
   auto a = ctx.session.request({"ABORT", {}}, false);
   if (!a) {

@@ -148,7 +148,7 @@ SessionTiming session_timing(SteadyTime started, const std::vector<RequestTiming
   std::vector<Wait> waits;
   for (const RequestTiming& r : requests)
     waits.push_back({r.command, r.sent, r.answered, false});
-  if (fit) waits.push_back({"END_OF_RESULTS", fit->from, fit->to, true});
+  if (fit) waits.push_back({fit->end, fit->from, fit->to, true});
   std::stable_sort(waits.begin(), waits.end(),
                    [](const Wait& a, const Wait& b) { return a.from < b.from; });
   SessionTiming t;
