@@ -33,7 +33,7 @@ struct SocketLinkOptions {
   std::vector<can::CanFilter> filters;  ///< receive only these (empty: everything)
   bool handle_signals = true;
   std::chrono::microseconds coalesce{0};
-  int receive_buffer = 0;  ///< SO_RCVBUF bytes, 0 = kernel default
+  int receive_buffer = 0;  ///< SO_RCVBUF bytes (SO_RCVBUFFORCE when permitted), 0 = default
 };
 
 class SocketLink final : public Link {

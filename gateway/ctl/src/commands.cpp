@@ -419,7 +419,9 @@ int run(const Options& options, Console& console) {
       lo.filters.push_back(can::CanFilter::exact(id, extended));
   if (options.command == CommandKind::kStatus && options.watch) {
     lo.coalesce = std::chrono::milliseconds(5);
-    lo.receive_buffer = 1 << 20;  // capped by net.core.rmem_max; 5 ms of 1 kHz fit anyway
+    // ~16 s of 1 kHz frames: a reader that is not scheduled for a while (a loaded machine)
+    // finds them queued instead of dropped (capped by net.core.rmem_max unless privileged).
+    lo.receive_buffer = 8 << 20;
   }
   auto link = SocketLink::open(options.interface, lo);
   if (!link) {

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <signal.h>
 #include <sys/epoll.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -50,6 +51,12 @@ std::expected<std::unique_ptr<SocketLink>, LinkFailure> SocketLink::open(
                       interface)});
     return std::unexpected(LinkFailure{
         LinkFailure::Kind::kIo, fmt::format("CAN interface {}: {}", interface, ec.message())});
+  }
+  // SO_RCVBUF is capped by net.core.rmem_max (208 KiB by default: ~0.4 s of 1 kHz frames); a
+  // privileged ctl (CAP_NET_ADMIN) takes the whole buffer asked for. EPERM: the capped one stays.
+  if (options.receive_buffer > 0) {
+    const int bytes = options.receive_buffer;
+    (void)::setsockopt(socket.fd(), SOL_SOCKET, SO_RCVBUFFORCE, &bytes, sizeof bytes);
   }
   if (socket.link_state() == can::LinkState::down)
     return std::unexpected(LinkFailure{
