@@ -366,6 +366,10 @@ int run_on(const Options& options, Console& console, const protocol::dbc::Databa
       return kExitUsage;
     }
     ctx.secret = std::move(*secret);
+    // libcrypto loads its configuration and providers at the first HMAC (65-330 ms in a loaded
+    // UML guest, far longer than an answer's round trip): done here, in the start-up, so that
+    // no wait for the gateway and no step between an answer and the next request carries it.
+    (void)compute_key(*ctx.secret, 0);
   }
   session.set_frame_observer([&](const protocol::CanFrame&, WallTime) { ++ctx.frames_heard; });
   switch (options.command) {
@@ -415,7 +419,9 @@ int run(const Options& options, Console& console) {
       lo.filters.push_back(can::CanFilter::exact(id, extended));
   if (options.command == CommandKind::kStatus && options.watch) {
     lo.coalesce = std::chrono::milliseconds(5);
-    lo.receive_buffer = 1 << 20;  // capped by net.core.rmem_max; 5 ms of 1 kHz fit anyway
+    // ~16 s of 1 kHz frames: a reader that is not scheduled for a while (a loaded machine)
+    // finds them queued instead of dropped (capped by net.core.rmem_max unless privileged).
+    lo.receive_buffer = 8 << 20;
   }
   auto link = SocketLink::open(options.interface, lo);
   if (!link) {

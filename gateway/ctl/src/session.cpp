@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 namespace agw::gateway::ctl {
 
 Failure Session::link_failure(const LinkFailure& f) {
@@ -122,10 +124,7 @@ std::expected<SessionEvent, Failure> Session::next_unasked(SteadyTime deadline, 
 }
 
 std::expected<UnlockOutcome, Failure> unlock(Session& session, const Secret& secret) {
-  // libcrypto loads its providers lazily (tens of ms in a UML guest): done while the seed's
-  // answer travels, not after it.
-  const auto warm_up = [&secret] { (void)compute_key(secret, 0); };
-  auto seed = session.request({"REQUEST_SEED", {}}, true, warm_up);
+  auto seed = session.request({"REQUEST_SEED", {}});
   if (!seed) return std::unexpected(seed.error());
   if (!seed->answer.ack) return UnlockOutcome{false, *seed};
   if (seed->answer.seed.value_or(0) == 0) return UnlockOutcome{true, *seed};
@@ -137,6 +136,45 @@ std::expected<UnlockOutcome, Failure> unlock(Session& session, const Secret& sec
   auto sent = session.request({"SEND_KEY", {{"Key", static_cast<double>(*key)}}});
   if (!sent) return std::unexpected(sent.error());
   return UnlockOutcome{false, *sent};
+}
+
+SessionTiming session_timing(SteadyTime started, const std::vector<RequestTiming>& requests,
+                             std::optional<FitWindow> fit, SteadyTime ended) {
+  struct Wait {
+    std::string name;  ///< what it waited for (the request, or END_OF_RESULTS)
+    SteadyTime from, to;
+    bool fit;
+  };
+  std::vector<Wait> waits;
+  for (const RequestTiming& r : requests)
+    waits.push_back({r.command, r.sent, r.answered, false});
+  if (fit) waits.push_back({fit->end, fit->from, fit->to, true});
+  std::stable_sort(waits.begin(), waits.end(),
+                   [](const Wait& a, const Wait& b) { return a.from < b.from; });
+  SessionTiming t;
+  SteadyTime cursor = started;
+  std::string after;  // the last thing received
+  const auto ctl_piece = [&](SteadyTime until, std::string_view next) {
+    if (until <= cursor) return;
+    t.pieces.push_back(
+        {after.empty() ? "start-up" : fmt::format("{} → {}", after, next), cursor, until, true});
+    t.ctl += until - cursor;
+    cursor = until;
+  };
+  for (const Wait& w : waits) {
+    if (w.to <= cursor) continue;  // inside an earlier wait (ADD_POINT during the collection)
+    ctl_piece(std::min(w.from, ended), w.fit ? "collecting" : w.name);
+    const SteadyTime to = std::min(w.to, ended);
+    if (to <= cursor) break;
+    t.pieces.push_back(
+        {w.fit ? std::string("collection and fit") : w.name + " round trip", cursor, to, false});
+    (w.fit ? t.collection_and_fit : t.round_trips) += to - cursor;
+    cursor = to;
+    after = w.name;
+  }
+  ctl_piece(ended, "end");
+  t.session = ended - started;
+  return t;
 }
 
 }  // namespace agw::gateway::ctl
