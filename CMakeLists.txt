@@ -112,6 +112,7 @@ function(agw_add_benchmark name)
   set_tests_properties(${name}_smoke PROPERTIES LABELS "bench" TIMEOUT 300)
 endfunction()
 
+add_subdirectory(common)  # clock read, whole-file read, atomic file write
 add_subdirectory(calib)
 add_subdirectory(protocol)
 add_subdirectory(gateway)

@@ -4,10 +4,9 @@ add_library(agw_calib_io STATIC
   error.cpp
   params_json.cpp
   samples_csv.cpp
-  scenario_toml.cpp
-  text_file.cpp)
+  scenario_toml.cpp)
 target_link_libraries(agw_calib_io
-  PUBLIC agw_warnings agw_calib_sim nlohmann_json::nlohmann_json
+  PUBLIC agw_warnings agw_common agw_calib_sim nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt tomlplusplus::tomlplusplus)
 
 add_subdirectory(tests)

@@ -25,8 +25,8 @@ std::unexpected<IoError> error(IoErrc code, std::string_view source, std::size_t
 }  // namespace
 
 std::expected<AnglesCsvWriter, IoError> AnglesCsvWriter::create(const std::filesystem::path& path) {
-  auto file = AtomicTextFile::create(path);
-  if (!file) return std::unexpected(std::move(file.error()));
+  auto file = common::AtomicTextFile::create(path);
+  if (!file) return std::unexpected(to_io_error(std::move(file.error())));
   file->write(kAnglesHeader);
   file->write("\n");
   return AnglesCsvWriter(std::move(*file));
@@ -52,7 +52,9 @@ void AnglesCsvWriter::write(const calib::AngleOutput& o) {
 }
 
 std::expected<void, IoError> AnglesCsvWriter::commit() {
-  return file_.commit();
+  auto ok = file_.commit();
+  if (!ok) return std::unexpected(to_io_error(std::move(ok.error())));
+  return {};
 }
 
 std::expected<std::vector<calib::AngleOutput>, IoError> parse_angles_csv(std::string_view text,
@@ -122,8 +124,8 @@ std::expected<std::vector<calib::AngleOutput>, IoError> parse_angles_csv(std::st
 
 std::expected<std::vector<calib::AngleOutput>, IoError> read_angles_csv(
     const std::filesystem::path& path) {
-  auto text = read_text_file(path);
-  if (!text) return std::unexpected(std::move(text.error()));
+  auto text = common::read_text_file(path);
+  if (!text) return std::unexpected(to_io_error(std::move(text.error())));
   return parse_angles_csv(*text, path.string());
 }
 

@@ -11,8 +11,9 @@
 #include <vector>
 
 #include "calib/io/error.hpp"
-#include "calib/io/text_file.hpp"
 #include "calib/types.hpp"
+
+#include "common/text_file.hpp"
 
 namespace agw::calib::io {
 
@@ -28,8 +29,8 @@ class AnglesCsvWriter {
   [[nodiscard]] std::expected<void, IoError> commit();
 
  private:
-  explicit AnglesCsvWriter(AtomicTextFile file) : file_(std::move(file)) {}
-  AtomicTextFile file_;
+  explicit AnglesCsvWriter(common::AtomicTextFile file) : file_(std::move(file)) {}
+  common::AtomicTextFile file_;
   std::string line_;
 };
 

@@ -8,6 +8,8 @@
 #include <system_error>
 #include <type_traits>
 
+#include "common/text_file.hpp"
+
 namespace agw::calib::io {
 
 enum class IoErrc {
@@ -47,6 +49,12 @@ struct IoError {
   /// "file:line:col: message" (line/col left out when unknown).
   [[nodiscard]] std::string to_string() const;
 };
+
+/// A file-system failure of common/text_file.hpp (open, read, write, rename; system category)
+/// as an IoError without a position.
+[[nodiscard]] inline IoError to_io_error(common::FileError e) {
+  return IoError{e.code, std::move(e.file), 0, 0, std::move(e.message)};
+}
 
 }  // namespace agw::calib::io
 

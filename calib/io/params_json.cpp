@@ -12,8 +12,6 @@
 #include <optional>
 #include <set>
 
-#include "calib/io/text_file.hpp"
-
 namespace agw::calib::io {
 namespace {
 
@@ -403,8 +401,8 @@ std::expected<ParamsFile, IoError> parse_params_json(std::string_view text,
 }
 
 std::expected<ParamsFile, IoError> read_params_json(const std::filesystem::path& path) {
-  auto text = read_text_file(path);
-  if (!text) return std::unexpected(std::move(text.error()));
+  auto text = common::read_text_file(path);
+  if (!text) return std::unexpected(to_io_error(std::move(text.error())));
   return parse_params_json(*text, path.string());
 }
 
@@ -442,10 +440,12 @@ std::string params_to_json(const ParamsFile& params) {
 std::expected<void, IoError> write_params_json(const std::filesystem::path& path,
                                                const ParamsFile& params) {
   const std::string text = params_to_json(params);
-  auto file = AtomicTextFile::create(path);
-  if (!file) return std::unexpected(std::move(file.error()));
+  auto file = common::AtomicTextFile::create(path);
+  if (!file) return std::unexpected(to_io_error(std::move(file.error())));
   file->write(text);
-  return file->commit();
+  auto ok = file->commit();
+  if (!ok) return std::unexpected(to_io_error(std::move(ok.error())));
+  return {};
 }
 
 }  // namespace agw::calib::io

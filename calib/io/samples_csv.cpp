@@ -177,8 +177,8 @@ std::expected<SampleTable, IoError> parse_samples_csv(std::string_view text,
 
 std::expected<SampleTable, IoError> read_samples_csv(const std::filesystem::path& path,
                                                      const SamplesReadOptions& options) {
-  auto text = read_text_file(path);
-  if (!text) return std::unexpected(std::move(text.error()));
+  auto text = common::read_text_file(path);
+  if (!text) return std::unexpected(to_io_error(std::move(text.error())));
   return parse_samples_csv(*text, path.string(), options);
 }
 
@@ -186,8 +186,8 @@ std::expected<SampleTable, IoError> read_samples_csv(const std::filesystem::path
 
 std::expected<SamplesCsvWriter, IoError> SamplesCsvWriter::create(const std::filesystem::path& path,
                                                                   SamplesCsvLayout layout) {
-  auto file = AtomicTextFile::create(path);
-  if (!file) return std::unexpected(std::move(file.error()));
+  auto file = common::AtomicTextFile::create(path);
+  if (!file) return std::unexpected(to_io_error(std::move(file.error())));
   std::string header = "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1";
   if (layout.quadrant_count) header += ",quadrant_count";
   for (const auto& name : layout.extra_columns)
@@ -219,7 +219,9 @@ void SamplesCsvWriter::write(const calib::Sample& s, std::span<const double> ext
 }
 
 std::expected<void, IoError> SamplesCsvWriter::commit() {
-  return file_.commit();
+  auto ok = file_.commit();
+  if (!ok) return std::unexpected(to_io_error(std::move(ok.error())));
+  return {};
 }
 
 std::expected<void, IoError> write_samples_csv(const std::filesystem::path& path,

@@ -17,8 +17,9 @@
 #include <vector>
 
 #include "calib/io/error.hpp"
-#include "calib/io/text_file.hpp"
 #include "calib/types.hpp"
+
+#include "common/text_file.hpp"
 
 namespace agw::calib::io {
 
@@ -71,9 +72,9 @@ class SamplesCsvWriter {
   [[nodiscard]] std::expected<void, IoError> commit();
 
  private:
-  SamplesCsvWriter(AtomicTextFile file, SamplesCsvLayout layout)
+  SamplesCsvWriter(common::AtomicTextFile file, SamplesCsvLayout layout)
       : file_(std::move(file)), layout_(std::move(layout)) {}
-  AtomicTextFile file_;
+  common::AtomicTextFile file_;
   SamplesCsvLayout layout_;
   std::string line_;
 };

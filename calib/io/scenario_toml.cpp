@@ -15,7 +15,6 @@
 #include <utility>
 #include <vector>
 
-#include "calib/io/text_file.hpp"
 #include "calib/io/toml_type_name.hpp"
 #include "calib/sim/scenarios.hpp"
 
@@ -536,8 +535,8 @@ std::expected<Scenario, IoError> parse_scenario_toml(std::string_view text,
 }
 
 std::expected<Scenario, IoError> read_scenario_toml(const std::filesystem::path& path) {
-  auto text = read_text_file(path);
-  if (!text) return std::unexpected(std::move(text.error()));
+  auto text = common::read_text_file(path);
+  if (!text) return std::unexpected(to_io_error(std::move(text.error())));
   return parse_scenario_toml(*text, path.string());
 }
 

@@ -17,11 +17,12 @@
 #include "calib/io/params_json.hpp"
 #include "calib/io/samples_csv.hpp"
 #include "calib/io/scenario_toml.hpp"
-#include "calib/io/text_file.hpp"
 #include "calib/motion_model.hpp"
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
 #include "calib/tools/report_svg.hpp"
+
+#include "common/text_file.hpp"
 
 namespace agw::calib::tools {
 namespace {
@@ -540,10 +541,10 @@ int run_report(const ReportOptions& o) {
     d.after = curve_of(after, samples, truth, cal.direction);
   }
 
-  auto file = io::AtomicTextFile::create(o.out);
-  if (!file) return output_failed(file.error());
+  auto file = common::AtomicTextFile::create(o.out);
+  if (!file) return output_failed(io::to_io_error(file.error()));
   file->write(render_report_svg(d));
-  if (auto ok = file->commit(); !ok) return output_failed(ok.error());
+  if (auto ok = file->commit(); !ok) return output_failed(io::to_io_error(ok.error()));
   if (d.has_error_curves) {
     std::printf(
         "%s: peak systematic error %.4g deg before, %.4g deg electrical only, %.4g deg "

@@ -37,18 +37,13 @@
 #include "gateway/store/calibration_store.hpp"
 #include "protocol/dbc/parser.hpp"
 
+#include "common/clock.hpp"
+
 namespace agw::gateway {
 namespace dbc = protocol::dbc;
 namespace {
 
-std::int64_t clock_ns(clockid_t id) noexcept {
-  timespec ts{};
-  clock_gettime(id, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-std::int64_t monotonic_ns() noexcept {
-  return clock_ns(CLOCK_MONOTONIC);
-}
+using common::monotonic_ns;
 std::int64_t ns(loop::TimePoint t) noexcept {
   return t.time_since_epoch().count();
 }
@@ -213,7 +208,7 @@ struct GatewayDaemon::Parts {
     std::int64_t best_width = INT64_MAX, best_offset = 0;
     for (int attempt = 0; attempt < 3 && best_width > 1'000'000; ++attempt) {
       const std::int64_t before = monotonic_ns();
-      const std::int64_t real = clock_ns(CLOCK_REALTIME);
+      const std::int64_t real = common::realtime_ns();
       const std::int64_t after = monotonic_ns();
       own_clock_reads += 3;
       if (after - before < best_width) {

@@ -6,7 +6,6 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include <fmt/format.h>
-#include <time.h>
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
@@ -18,15 +17,12 @@
 #include "gateway/app/daemon.hpp"
 #include "gateway/app/log.hpp"
 
+#include "common/clock.hpp"
+
 namespace {
 
 constexpr int kExitFailure = 1;
 
-std::int64_t monotonic_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 constexpr int kExitConfig = 2;
 
 }  // namespace
@@ -101,7 +97,7 @@ int main(int argc, char** argv) {
   const std::int64_t stop_ns = (*daemon)->stop_started_ns();
   const auto stopped = [&] {
     log.notice("stopped (exit status {}), {:.1f} ms after the stop request", status,
-               static_cast<double>(monotonic_ns() - stop_ns) * 1e-6);
+               static_cast<double>(agw::common::monotonic_ns() - stop_ns) * 1e-6);
   };
   if ((*daemon)->job_running()) {
     // A fit or save is still running on the worker: do not wait for it (the store is

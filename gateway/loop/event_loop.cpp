@@ -11,6 +11,8 @@
 #include <climits>
 #include <ctime>
 
+#include "common/clock.hpp"
+
 namespace agw::gateway::loop {
 namespace {
 
@@ -443,10 +445,8 @@ void EventLoop::dispatch_signals(Entry& e) noexcept {
 
 TimePoint EventLoop::now() noexcept {
   if (dispatching_ && have_now_) return now_;
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
   ++counters_.clock_reads;
-  now_ = TimePoint{Duration{static_cast<Duration::rep>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec}};
+  now_ = TimePoint{std::chrono::nanoseconds(common::monotonic_ns())};
   have_now_ = dispatching_;
   return now_;
 }

@@ -6,7 +6,7 @@ add_library(agw_gateway_pipeline STATIC
   frame_timing.cpp
   pipeline.cpp)
 target_link_libraries(agw_gateway_pipeline
-  PUBLIC agw_warnings agw_calib agw_protocol agw_gateway_can agw_gateway_commands agw_source_api
+  PUBLIC agw_warnings agw_common agw_calib agw_protocol agw_gateway_can agw_gateway_commands agw_source_api
   PRIVATE fmt::fmt)
 
 agw_add_gtest(agw_gateway_pipeline_test

@@ -3,10 +3,11 @@
 
 #include <fmt/format.h>
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <ctime>
+#include <iterator>
+#include <string_view>
+
+#include "common/clock.hpp"
+#include "common/text_file.hpp"
 
 namespace agw::gateway {
 
@@ -16,10 +17,8 @@ FrameTimingRecorder::FrameTimingRecorder(std::size_t capacity)
 
 std::int64_t FrameTimingRecorder::now_ns() noexcept {
   if (calibration_.usable()) return calibration_.to_mono_ns(read_cycles());
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
   ++clock_reads_;
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  return common::monotonic_ns();
 }
 
 const FrameTiming& FrameTimingRecorder::at(std::size_t i) const noexcept {
@@ -30,35 +29,31 @@ const FrameTiming& FrameTimingRecorder::at(std::size_t i) const noexcept {
 }
 
 std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::string& what) const {
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (f == nullptr) {
-    const std::error_code ec(errno, std::system_category());
-    what = fmt::format("{}: {}", tmp, ec.message());
-    return ec;
+  auto file = common::AtomicTextFile::create(path);
+  if (!file) {
+    what = file.error().to_string();
+    return file.error().code;
   }
-  fmt::print(f,
-             "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns,"
-             "deadline_mono_ns,tick_due_mono_ns,wake_mono_ns,skipped\n");
+  fmt::memory_buffer text;
+  fmt::format_to(std::back_inserter(text),
+                 "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns,"
+                 "deadline_mono_ns,tick_due_mono_ns,wake_mono_ns,skipped\n");
+  constexpr std::size_t kChunk = 1 << 16;  // handed to the file when this full
   for (std::size_t i = 0; i < size(); ++i) {
     const FrameTiming& t = at(i);
-    fmt::print(f, "{},{},{},{},{},{},{},{},{},{},{}\n", t.sequence, t.alive, t.result, t.sample_t_s,
-               t.sample_mono_ns, t.send_mono_ns, t.send_real_ns, t.deadline_mono_ns,
-               t.tick_due_mono_ns, t.wake_mono_ns, t.skipped);
+    fmt::format_to(std::back_inserter(text), "{},{},{},{},{},{},{},{},{},{},{}\n", t.sequence,
+                   t.alive, t.result, t.sample_t_s, t.sample_mono_ns, t.send_mono_ns,
+                   t.send_real_ns, t.deadline_mono_ns, t.tick_due_mono_ns, t.wake_mono_ns,
+                   t.skipped);
+    if (text.size() >= kChunk) {
+      file->write(std::string_view(text.data(), text.size()));
+      text.clear();
+    }
   }
-  const bool write_failed = std::ferror(f) != 0;
-  const int saved = errno;
-  if (std::fclose(f) != 0 || write_failed) {
-    const std::error_code ec(write_failed ? saved : errno, std::system_category());
-    what = fmt::format("{}: write failed: {}", tmp, ec.message());
-    std::remove(tmp.c_str());
-    return ec;
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::error_code ec(errno, std::system_category());
-    what = fmt::format("{}: rename failed: {}", path, ec.message());
-    std::remove(tmp.c_str());
-    return ec;
+  file->write(std::string_view(text.data(), text.size()));
+  if (auto ok = file->commit(); !ok) {
+    what = ok.error().to_string();
+    return ok.error().code;
   }
   return {};
 }

@@ -82,8 +82,8 @@ class FrameTimingRecorder {
   [[nodiscard]] const FrameTiming& at(std::size_t i) const noexcept;
 
   /// Writes rows "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns,
-  /// deadline_mono_ns,tick_due_mono_ns,wake_mono_ns,skipped", oldest first (through a
-  /// temporary file and rename). `what` describes a failure.
+  /// deadline_mono_ns,tick_due_mono_ns,wake_mono_ns,skipped", oldest first, complete or
+  /// not at all (common::AtomicTextFile). `what` describes a failure ("PATH: …").
   std::error_code write_csv(const std::string& path, std::string& what) const;
 
  private:

@@ -7,9 +7,10 @@
 #include <string>
 
 #include "calib/io/samples_csv.hpp"
-#include "calib/io/text_file.hpp"
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
+
+#include "common/text_file.hpp"
 
 namespace {
 
@@ -28,7 +29,7 @@ const std::string& csv_text() {
       w.write(samples[i], extra);
     }
     (void)w.commit();
-    std::string t = *io::read_text_file(path);
+    std::string t = *agw::common::read_text_file(path);
     std::filesystem::remove(path);
     return t;
   }();

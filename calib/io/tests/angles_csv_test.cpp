@@ -5,14 +5,13 @@
 
 #include <cmath>
 
-#include "calib/io/text_file.hpp"
-
-#include "temp_dir.hpp"
+#include "common/tests/temp_dir.hpp"
+#include "common/text_file.hpp"
 
 namespace agw::calib::io {
 namespace {
 
-using test::TempDir;
+using common::test::TempDir;
 
 TEST(AnglesCsv, HeaderIsTheContractAndRowsRoundTrip) {
   TempDir dir;
@@ -32,7 +31,7 @@ TEST(AnglesCsv, HeaderIsTheContractAndRowsRoundTrip) {
     w->write(o);
   }
   ASSERT_TRUE(w->commit());
-  const auto text = read_text_file(dir / "a.csv");
+  const auto text = common::read_text_file(dir / "a.csv");
   ASSERT_TRUE(text);
   EXPECT_TRUE(text->starts_with("t_s,angle_deg,position_deg,turns,velocity_dps,radius,flags\n"));
   const auto back = read_angles_csv(dir / "a.csv");

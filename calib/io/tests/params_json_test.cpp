@@ -6,14 +6,13 @@
 #include <algorithm>
 #include <cmath>
 
-#include "calib/io/text_file.hpp"
-
-#include "temp_dir.hpp"
+#include "common/tests/temp_dir.hpp"
+#include "common/text_file.hpp"
 
 namespace agw::calib::io {
 namespace {
 
-using test::TempDir;
+using common::test::TempDir;
 
 calib::Calibration sample_calibration() {
   calib::Calibration c;
@@ -45,7 +44,7 @@ TEST(ParamsJson, CalibrationAndFitReportRoundTripExactly) {
   ASSERT_TRUE(back) << back.error().to_string();
   EXPECT_EQ(back->calibration, p.calibration);  // bit-identical doubles
   EXPECT_EQ(back->fit_report, p.fit_report);
-  const auto text = read_text_file(dir / "p.json");
+  const auto text = common::read_text_file(dir / "p.json");
   EXPECT_NE(text->find("\"format\": \"angle-calib-params\""), std::string::npos);
   EXPECT_NE(text->find("\"version\": 1"), std::string::npos);
   EXPECT_EQ(dir.entries(), 1u);

@@ -9,12 +9,12 @@
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
 
-#include "temp_dir.hpp"
+#include "common/tests/temp_dir.hpp"
 
 namespace agw::calib::io {
 namespace {
 
-using test::TempDir;
+using common::test::TempDir;
 
 constexpr std::string_view kHeader = "t_s,sin_p,sin_n,cos_p,cos_n,q0,q1\n";
 

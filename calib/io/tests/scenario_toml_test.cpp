@@ -6,12 +6,12 @@
 
 #include "calib/sim/scenarios.hpp"
 
-#include "temp_dir.hpp"
+#include "common/tests/temp_dir.hpp"
 
 namespace agw::calib::io {
 namespace {
 
-using test::TempDir;
+using common::test::TempDir;
 
 TEST(ScenarioToml, EveryBuiltInScenarioRoundTripsThroughAFile) {
   TempDir dir;

@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include "common/clock.hpp"
+
 namespace agw::gateway {
 namespace {
 
@@ -86,11 +88,7 @@ TEST(CycleCalibration, MapsCyclesOntoTheMonotonicClock) {
 
 TEST(FrameTiming, NowFollowsTheClockOnceCalibrated) {
   FrameTimingRecorder r(1);
-  const auto mono = [] {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-  };
+  const auto mono = [] { return common::monotonic_ns(); };
   const auto point = [&] {
     CyclePoint p;
     p.cycles_before = read_cycles();
@@ -119,7 +117,7 @@ TEST(FrameTiming, UnwritableFileIsReported) {
   FrameTimingRecorder r(1);
   std::string what;
   EXPECT_TRUE(r.write_csv("/nonexistent-dir/t.csv", what));
-  EXPECT_NE(what.find("/nonexistent-dir/t.csv.tmp"), std::string::npos) << what;
+  EXPECT_TRUE(what.starts_with("/nonexistent-dir/t.csv: ")) << what;
 }
 
 }  // namespace

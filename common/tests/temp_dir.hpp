@@ -9,12 +9,12 @@
 #include <string>
 #include <string_view>
 
-namespace agw::calib::io::test {
+namespace agw::common::test {
 
 class TempDir {
  public:
   TempDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "agw-io-XXXXXX").string();
+    std::string pattern = (std::filesystem::temp_directory_path() / "agw-test-XXXXXX").string();
     if (::mkdtemp(pattern.data()) == nullptr) ADD_FAILURE() << "mkdtemp failed";
     path_ = pattern;
   }
@@ -49,4 +49,4 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-}  // namespace agw::calib::io::test
+}  // namespace agw::common::test
