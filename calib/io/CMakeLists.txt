@@ -4,7 +4,8 @@ add_library(agw_calib_io STATIC
   error.cpp
   params_json.cpp
   samples_csv.cpp
-  scenario_toml.cpp)
+  scenario_toml.cpp
+  toml_reader.cpp)
 target_link_libraries(agw_calib_io
   PUBLIC agw_warnings agw_common agw_calib_sim nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt tomlplusplus::tomlplusplus)

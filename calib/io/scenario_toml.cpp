@@ -15,7 +15,7 @@
 #include <utility>
 #include <vector>
 
-#include "calib/io/toml_type_name.hpp"
+#include "calib/io/toml_reader.hpp"
 #include "calib/sim/scenarios.hpp"
 
 namespace agw::calib::io {
@@ -25,198 +25,53 @@ using namespace agw::calib::sim;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-template <class E>
-struct Choice {
-  std::string_view name;
-  E value;
-};
-
-constexpr Choice<SweepShape> kShapes[] = {{"sine", SweepShape::kSine},
-                                          {"triangle", SweepShape::kTriangle}};
-constexpr Choice<HallFaultMode> kHallModes[] = {{"stuck", HallFaultMode::kStuck},
-                                                {"inverted", HallFaultMode::kInverted},
-                                                {"shifted", HallFaultMode::kShifted}};
-constexpr Choice<HallLatch> kLatches[] = {
+constexpr TomlChoice<SweepShape> kShapes[] = {{"sine", SweepShape::kSine},
+                                              {"triangle", SweepShape::kTriangle}};
+constexpr TomlChoice<HallFaultMode> kHallModes[] = {{"stuck", HallFaultMode::kStuck},
+                                                    {"inverted", HallFaultMode::kInverted},
+                                                    {"shifted", HallFaultMode::kShifted}};
+constexpr TomlChoice<HallLatch> kLatches[] = {
     {"q0", HallLatch::kQ0}, {"q1", HallLatch::kQ1}, {"both", HallLatch::kBoth}};
-constexpr Choice<Band> kBands[] = {{"low", Band::kLow}, {"high", Band::kHigh}};
-constexpr Choice<Output> kOutputs[] = {{"sin_p", Output::kSinP},
-                                       {"sin_n", Output::kSinN},
-                                       {"cos_p", Output::kCosP},
-                                       {"cos_n", Output::kCosN}};
-constexpr Choice<Rail> kRails[] = {{"low", Rail::kLow}, {"high", Rail::kHigh}};
-constexpr Choice<SleepMode> kSleepModes[] = {{"fixed", SleepMode::kFixedInterval},
-                                             {"active-turns", SleepMode::kActiveTurns},
-                                             {"low-power", SleepMode::kLowPower}};
+constexpr TomlChoice<Band> kBands[] = {{"low", Band::kLow}, {"high", Band::kHigh}};
+constexpr TomlChoice<Output> kOutputs[] = {{"sin_p", Output::kSinP},
+                                           {"sin_n", Output::kSinN},
+                                           {"cos_p", Output::kCosP},
+                                           {"cos_n", Output::kCosN}};
+constexpr TomlChoice<Rail> kRails[] = {{"low", Rail::kLow}, {"high", Rail::kHigh}};
+constexpr TomlChoice<SleepMode> kSleepModes[] = {{"fixed", SleepMode::kFixedInterval},
+                                                 {"active-turns", SleepMode::kActiveTurns},
+                                                 {"low-power", SleepMode::kLowPower}};
 
 template <class E, std::size_t N>
-std::string_view name_of(const Choice<E> (&choices)[N], E value) {
+std::string_view name_of(const TomlChoice<E> (&choices)[N], E value) {
   for (const auto& c : choices)
     if (c.value == value) return c.name;
   return "?";
 }
 
-template <class E, std::size_t N>
-std::string names_of(const Choice<E> (&choices)[N]) {
-  std::string out;
-  for (const auto& c : choices)
-    out += fmt::format("{}\"{}\"", out.empty() ? "" : ", ", c.name);
-  return out;
-}
-
 // ---------------------------------------------------------------------------------------------
 
+std::string unknown_key(std::string_view key, const std::string& path, std::string_view known) {
+  const std::string where = path.empty() ? "at the top level" : "in " + path;
+  return fmt::format("unknown key '{}' {} (known: {})", key, where, known);
+}
+
+constexpr TomlReader::Wording kScenarioWording{unknown_key, "is out of range", "true or false",
+                                               false};
+
 /// Reads a toml::table into a Scenario; the first problem is kept in `error`.
-class ScenarioReader {
+class ScenarioReader : public TomlReader {
  public:
-  explicit ScenarioReader(std::string source) : source_(std::move(source)) {}
+  explicit ScenarioReader(std::string source) : TomlReader(std::move(source), kScenarioWording) {}
 
-  std::optional<IoError> error;
-
-  bool fail(IoErrc code, const toml::source_region& where, std::string message) {
-    if (!error)
-      error = IoError{make_error_code(code), source_, where.begin.line, where.begin.column,
-                      std::move(message)};
-    return false;
-  }
-
-  using Reader = std::function<bool(const toml::node&, const std::string& path)>;
-  struct Field {
-    std::string_view key;
-    Reader read;
-  };
-
-  // ---- values
-  Reader number(double& out, double scale_to_si = 1.0) {
-    return [this, &out, scale_to_si](const toml::node& n, const std::string& path) {
-      double v = 0.0;
-      if (const auto* f = n.as_floating_point()) {
-        v = f->get();
-      } else if (const auto* i = n.as_integer()) {
-        v = static_cast<double>(i->get());
-      } else {
-        return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected a number, found {}", path, toml_type_name(n)));
-      }
-      if (!std::isfinite(v))
-        return fail(IoErrc::kOutOfRange, n.source(), fmt::format("{}: must be finite", path));
-      out = v * scale_to_si;
-      return true;
-    };
-  }
   /// A time that may be `inf` (a fault that never ends).
-  Reader end_time(double& out) {
+  Read end_time(double& out) {
     return [this, &out](const toml::node& n, const std::string& path) {
       if (const auto* f = n.as_floating_point(); f != nullptr && f->get() == kInf) {
         out = kInf;
         return true;
       }
       return number(out)(n, path);
-    };
-  }
-  template <class T>
-  Reader integer(T& out, std::int64_t lo, std::int64_t hi) {
-    return [this, &out, lo, hi](const toml::node& n, const std::string& path) {
-      const auto* i = n.as_integer();
-      if (i == nullptr)
-        return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected an integer, found {}", path, toml_type_name(n)));
-      if (i->get() < lo || i->get() > hi)
-        return fail(IoErrc::kOutOfRange, n.source(),
-                    fmt::format("{}: {} is out of range [{}, {}]", path, i->get(), lo, hi));
-      out = static_cast<T>(i->get());
-      return true;
-    };
-  }
-  Reader boolean(bool& out) {
-    return [this, &out](const toml::node& n, const std::string& path) {
-      const auto* b = n.as_boolean();
-      if (b == nullptr)
-        return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected true or false, found {}", path, toml_type_name(n)));
-      out = b->get();
-      return true;
-    };
-  }
-  Reader text(std::string& out) {
-    return [this, &out](const toml::node& n, const std::string& path) {
-      const auto* s = n.as_string();
-      if (s == nullptr)
-        return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected a string, found {}", path, toml_type_name(n)));
-      out = s->get();
-      return true;
-    };
-  }
-  template <class E, std::size_t N>
-  Reader choice(E& out, const Choice<E> (&choices)[N]) {
-    return [this, &out, &choices](const toml::node& n, const std::string& path) {
-      std::string s;
-      if (!text(s)(n, path)) return false;
-      for (const auto& c : choices) {
-        if (c.name == s) {
-          out = c.value;
-          return true;
-        }
-      }
-      return fail(IoErrc::kInvalidValue, n.source(),
-                  fmt::format("{}: \"{}\" is not one of {}", path, s, names_of(choices)));
-    };
-  }
-  static Reader ignore() {
-    return [](const toml::node&, const std::string&) { return true; };
-  }
-
-  // ---- tables
-  const toml::table* as_table(const toml::node& n, const std::string& path) {
-    const auto* t = n.as_table();
-    if (t == nullptr)
-      fail(IoErrc::kWrongType, n.source(),
-           fmt::format("{}: expected a table, found {}", path, toml_type_name(n)));
-    return t;
-  }
-
-  bool fields(const toml::table& t, const std::string& path, std::span<const Field> known) {
-    for (auto&& [key, node] : t) {
-      const Field* field = nullptr;
-      for (const auto& f : known)
-        if (f.key == key.str()) field = &f;
-      if (field == nullptr) {
-        std::string list;
-        for (const auto& f : known)
-          list += fmt::format("{}{}", list.empty() ? "" : ", ", f.key);
-        const std::string where = path.empty() ? "at the top level" : "in " + path;
-        return fail(IoErrc::kUnknownKey, key.source(),
-                    fmt::format("unknown key '{}' {} (known: {})", key.str(), where, list));
-      }
-      const std::string sub =
-          path.empty() ? std::string(key.str()) : path + "." + std::string(key.str());
-      if (!field->read(node, sub)) return false;
-    }
-    return true;
-  }
-
-  Reader section(std::function<bool(const toml::table&, const std::string&)> body) {
-    return [this, body](const toml::node& n, const std::string& path) {
-      const auto* t = as_table(n, path);
-      return t != nullptr && body(*t, path);
-    };
-  }
-
-  /// An array of tables; `element` reads one (index given).
-  Reader array_of_tables(
-      std::function<bool(const toml::table&, const std::string&, std::size_t)> element) {
-    return [this, element](const toml::node& n, const std::string& path) {
-      const auto* a = n.as_array();
-      if (a == nullptr)
-        return fail(IoErrc::kWrongType, n.source(),
-                    fmt::format("{}: expected an array of tables ([[{}]]), found {}", path, path,
-                                toml_type_name(n)));
-      for (std::size_t i = 0; i < a->size(); ++i) {
-        const std::string sub = fmt::format("{}[{}]", path, i);
-        const auto* t = as_table((*a)[i], sub);
-        if (t == nullptr || !element(*t, sub, i)) return false;
-      }
-      return true;
     };
   }
 
@@ -433,19 +288,19 @@ class ScenarioReader {
         {"description", text(sc.description)},
         {"seed", integer(sc.seed, 0, std::numeric_limits<std::int64_t>::max())},
         {"sample_rate_hz", number(sc.sample_rate_hz)},
-        {"magnet", section([&](const toml::table& t, const std::string& p) {
+        {"magnet", table([&](const toml::table& t, const std::string& p) {
            return magnet(t, p, sc.sensor.magnet);
          })},
-        {"bridge", section([&](const toml::table& t, const std::string& p) {
+        {"bridge", table([&](const toml::table& t, const std::string& p) {
            return bridge(t, p, sc.sensor.bridge);
          })},
-        {"hall", section([&](const toml::table& t, const std::string& p) {
+        {"hall", table([&](const toml::table& t, const std::string& p) {
            return hall(t, p, sc.sensor.hall);
          })},
-        {"counter", section([&](const toml::table& t, const std::string& p) {
+        {"counter", table([&](const toml::table& t, const std::string& p) {
            return counter(t, p, sc.sensor.counter);
          })},
-        {"motion", section([&](const toml::table& t, const std::string& p) {
+        {"motion", table([&](const toml::table& t, const std::string& p) {
            return motion(t, p, sc.motion);
          })},
         {"faults", array_of_tables([&](const toml::table& t, const std::string& p, std::size_t) {
@@ -466,11 +321,6 @@ class ScenarioReader {
     if (root.contains("sleep")) sc.sleep = std::move(windows);
     return true;
   }
-
-  const std::string& source() const { return source_; }
-
- private:
-  std::string source_;
 };
 
 /// The node a validation error names ("motion.segments[2].duration_s"), or the nearest

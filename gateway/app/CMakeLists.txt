@@ -2,12 +2,13 @@
 # settings and the daemon that wires every part onto one event loop (see gateway/DESIGN.md).
 add_library(agw_gateway_app STATIC
   config.cpp
+  config_toml.cpp
   log.cpp
   sd_notify.cpp
   realtime.cpp
   daemon.cpp)
 target_link_libraries(agw_gateway_app
-  PUBLIC agw_warnings agw_gateway_pipeline agw_source_sim agw_source_replay agw_source_hw
+  PUBLIC agw_warnings agw_common agw_gateway_pipeline agw_source_sim agw_source_replay agw_source_hw
          agw_gateway_loop agw_gateway_can agw_gateway_store agw_gateway_security
          agw_gateway_commands agw_gateway_calib_engine agw_calib_io fmt::fmt
   PRIVATE tomlplusplus::tomlplusplus)
