@@ -406,11 +406,7 @@ std::expected<ParamsFile, IoError> read_params_json(const std::filesystem::path&
   return parse_params_json(*text, path.string());
 }
 
-std::string params_to_json(const ParamsFile& params) {
-  const auto& c = params.calibration;
-  Json j;
-  j["format"] = kParamsFormat;
-  j["version"] = kParamsVersion;
+Json calibration_to_json(const calib::Calibration& c) {
   Json cal;
   cal["calibrated"] = c.calibrated;
   cal["electrical"] = {{"offset_sin_v", c.electrical.offset_sin},
@@ -418,21 +414,38 @@ std::string params_to_json(const ParamsFile& params) {
                        {"amplitude_sin_v", c.electrical.amplitude_sin},
                        {"amplitude_cos_v", c.electrical.amplitude_cos},
                        {"beta_rad", c.electrical.beta_rad}};
-  cal["mechanical"] = c.mechanical == calib::MechanicalCorrection::kHarmonic ? "harmonic"
-                      : c.mechanical == calib::MechanicalCorrection::kTable  ? "table"
-                                                                             : "none";
+  switch (c.mechanical) {
+    case calib::MechanicalCorrection::kNone:
+      cal["mechanical"] = "none";
+      break;
+    case calib::MechanicalCorrection::kHarmonic:
+      cal["mechanical"] = "harmonic";
+      break;
+    case calib::MechanicalCorrection::kTable:
+      cal["mechanical"] = "table";
+      break;
+    default:
+      cal["mechanical"] = "invalid";
+  }
   cal["harmonics"] = Json::array();
-  for (std::size_t k = 0; k < c.harmonics.count; ++k)
+  for (std::size_t k = 0; k < std::min<std::size_t>(c.harmonics.count, calib::kMaxHarmonics); ++k)
     cal["harmonics"].push_back({{"order", c.harmonics.order[k]},
                                 {"cos_deg", c.harmonics.cos_coef[k]},
                                 {"sin_deg", c.harmonics.sin_coef[k]}});
   cal["table"] = Json::array();
-  for (std::size_t k = 0; k < c.table.count; ++k)
+  for (std::size_t k = 0; k < std::min<std::size_t>(c.table.count, calib::kMaxTablePoints); ++k)
     cal["table"].push_back(
         {{"measured_deg", c.table.measured_deg[k]}, {"error_deg", c.table.error_deg[k]}});
   cal["zero_offset_deg"] = c.zero_offset_deg;
   cal["direction"] = static_cast<int>(c.direction);
-  j["calibration"] = std::move(cal);
+  return cal;
+}
+
+std::string params_to_json(const ParamsFile& params) {
+  Json j;
+  j["format"] = kParamsFormat;
+  j["version"] = kParamsVersion;
+  j["calibration"] = calibration_to_json(params.calibration);
   j["fit_report"] = params.fit_report.is_object() ? params.fit_report : Json::object();
   return j.dump(2) + "\n";
 }

@@ -46,6 +46,12 @@ struct ParamsFile {
 [[nodiscard]] std::expected<ParamsFile, IoError> parse_params_json(std::string_view text,
                                                                    std::string_view source);
 
+/// The "calibration" object above, keys in that order: the one writer of a Calibration in JSON
+/// (PARAMS.json and the gateway's calibration store, gateway/store/DESIGN.md, whose stored
+/// files depend on these bytes). At most kMaxHarmonics harmonics and kMaxTablePoints table
+/// points are written; a `mechanical` value outside the enumeration is written "invalid".
+[[nodiscard]] nlohmann::ordered_json calibration_to_json(const calib::Calibration& calibration);
+
 /// The document text (pretty-printed, keys in the order above).
 [[nodiscard]] std::string params_to_json(const ParamsFile& params);
 /// Written atomically (complete or not at all).

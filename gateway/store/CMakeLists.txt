@@ -5,7 +5,7 @@ add_library(agw_gateway_store STATIC
   src/calibration_store.cpp)
 target_link_libraries(agw_gateway_store
   PUBLIC agw_warnings
-  PRIVATE fmt::fmt nlohmann_json::nlohmann_json OpenSSL::Crypto)
+  PRIVATE agw_calib_io fmt::fmt nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 agw_add_gtest(agw_gateway_store_tests
   SOURCES tests/calibration_store_test.cpp tests/store_files_test.cpp

@@ -12,6 +12,8 @@
 #include <optional>
 #include <utility>
 
+#include "calib/io/params_json.hpp"
+
 namespace agw::gateway {
 namespace {
 
@@ -52,18 +54,6 @@ LineColumn line_column(std::string_view text, std::size_t offset) {
     }
   }
   return lc;
-}
-
-std::string_view mechanical_name(calib::MechanicalCorrection kind) {
-  switch (kind) {
-    case calib::MechanicalCorrection::kNone:
-      return "none";
-    case calib::MechanicalCorrection::kHarmonic:
-      return "harmonic";
-    case calib::MechanicalCorrection::kTable:
-      return "table";
-  }
-  return "invalid";
 }
 
 LoadResult failure(LoadStatus status, std::string message) {
@@ -272,27 +262,7 @@ std::string encode_calibration_file(const calib::Calibration& c, std::uint64_t g
   doc["format"] = kStoreFormatName;
   doc["version"] = kStoreFormatVersion;
   doc["generation"] = generation;
-  ordered_json& cal = doc["calibration"];
-  cal["calibrated"] = c.calibrated;
-  cal["electrical"] = {{"offset_sin_v", c.electrical.offset_sin},
-                       {"offset_cos_v", c.electrical.offset_cos},
-                       {"amplitude_sin_v", c.electrical.amplitude_sin},
-                       {"amplitude_cos_v", c.electrical.amplitude_cos},
-                       {"beta_rad", c.electrical.beta_rad}};
-  cal["mechanical"] = mechanical_name(c.mechanical);
-  ordered_json harmonics = ordered_json::array();
-  for (std::size_t i = 0; i < std::min<std::size_t>(c.harmonics.count, calib::kMaxHarmonics); ++i)
-    harmonics.push_back({{"order", c.harmonics.order[i]},
-                         {"cos_deg", c.harmonics.cos_coef[i]},
-                         {"sin_deg", c.harmonics.sin_coef[i]}});
-  cal["harmonics"] = std::move(harmonics);
-  ordered_json table = ordered_json::array();
-  for (std::size_t i = 0; i < std::min<std::size_t>(c.table.count, calib::kMaxTablePoints); ++i)
-    table.push_back(
-        {{"measured_deg", c.table.measured_deg[i]}, {"error_deg", c.table.error_deg[i]}});
-  cal["table"] = std::move(table);
-  cal["zero_offset_deg"] = c.zero_offset_deg;
-  cal["direction"] = static_cast<int>(c.direction);
+  doc["calibration"] = calib::io::calibration_to_json(c);  // the layout PARAMS.json has
 
   std::string payload = doc.dump(2) + "\n";
   std::string file = payload;

@@ -53,6 +53,19 @@ TEST_F(StoreFiles, Good) {
   EXPECT_EQ(r.stored.generation, 9u);
 }
 
+// A file as the store wrote it before its calibration writer moved to calib/io (committed as test
+// data): it keeps loading, and the store still writes the same calibration byte for byte.
+TEST(StoredFormat, AFileWrittenBeforeLoadsAndIsWrittenTheSameAgain) {
+  const std::string path = AGW_SOURCE_DIR "/gateway/store/tests/data/calibration-v1.json";
+  const std::string bytes = test::read_bytes(path);
+  ASSERT_FALSE(bytes.empty()) << path;
+  const LoadResult r = decode_calibration_file(bytes, path);
+  ASSERT_EQ(r.status, LoadStatus::kLoaded) << r.message;
+  EXPECT_EQ(r.stored.calibration, test::sample_calibration());
+  EXPECT_EQ(r.stored.generation, 9u);
+  EXPECT_EQ(encode_calibration_file(test::sample_calibration(), 9), bytes);
+}
+
 TEST_F(StoreFiles, Truncated) {
   const std::string f = good_file();
   test::write_bytes(path(), f.substr(0, f.size() / 2));
