@@ -86,8 +86,7 @@ FieldAngleStep FieldAngleTracker::update_general(double half_deg, const Sample& 
     st.relocked = true;
     locked_ = true;
   } else {
-    const double pred = position_deg_ + rate_dps_ * dt_pred;
-    p = half_deg + 180.0 * fast_round((pred - half_deg) * kInv180);
+    p = half_deg + 180.0 * nearest_branch(half_deg, dt_pred);
     if (use_counter && count_changed) {
       if (anchor_valid_) {
         const double p_cnt =
@@ -102,7 +101,7 @@ FieldAngleStep FieldAngleTracker::update_general(double half_deg, const Sample& 
       anchor_count_ = count_unwrapped_;
       anchor_valid_ = true;
     }
-    if (dt_pred > 0.0) rate_dps_ += 0.25 * ((p - position_deg_) / dt_pred - rate_dps_);
+    if (dt_pred > 0.0) filter_rate(p, dt_pred);
   }
 
   has_position_ = true;

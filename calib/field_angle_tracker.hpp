@@ -64,6 +64,11 @@ class FieldAngleTracker {
 
  private:
   FieldAngleStep update_general(double half_angle_deg, const Sample& s) noexcept;
+  /// Continuity: how many 180° branches to add to the half-angle for the position nearest the
+  /// prediction dt after the last sample. Both paths of update() take their branch here.
+  [[nodiscard]] double nearest_branch(double half_deg, double dt) const noexcept;
+  /// The prediction's rate: a first-order filter of the speed of the step to p (dt > 0).
+  void filter_rate(double p, double dt) noexcept;
   void finish(FieldAngleStep& st, double half_deg, double k, const Sample& s) const noexcept;
 
   FieldAngleTrackerConfig config_;
@@ -146,6 +151,15 @@ inline void FieldAngleTracker::finish(FieldAngleStep& st, double half_deg, doubl
   st.half_turns = static_cast<std::int64_t>(k);
 }
 
+inline double FieldAngleTracker::nearest_branch(double half_deg, double dt) const noexcept {
+  constexpr double kInv180 = 1.0 / 180.0;
+  return fast_round((position_deg_ + rate_dps_ * dt - half_deg) * kInv180);
+}
+
+inline void FieldAngleTracker::filter_rate(double p, double dt) noexcept {
+  rate_dps_ += 0.25 * ((p - position_deg_) / dt - rate_dps_);
+}
+
 inline FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s) noexcept {
   const double dt = s.t_s - last_t_s_;
   const bool counter = config_.use_quadrant_counter && s.has_quadrant_count;
@@ -155,11 +169,11 @@ inline FieldAngleStep FieldAngleTracker::update(double half_deg, const Sample& s
       (counter && s.quadrant_count != last_count_)) [[unlikely]] {
     return update_general(half_deg, s);
   }
-  constexpr double kInv180 = 1.0 / 180.0;
-  const double pred = position_deg_ + rate_dps_ * dt;
-  const double k = fast_round((pred - half_deg) * kInv180);
+  // The fast path: the locked branch of update_general() without its lock, gap and counter
+  // handling (same nearest_branch and filter_rate, so the same result to the bit).
+  const double k = nearest_branch(half_deg, dt);
   const double p = half_deg + 180.0 * k;
-  rate_dps_ += 0.25 * ((p - position_deg_) / dt - rate_dps_);
+  filter_rate(p, dt);
   position_deg_ = p;
   last_t_s_ = s.t_s;
   FieldAngleStep st;
