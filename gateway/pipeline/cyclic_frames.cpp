@@ -171,10 +171,8 @@ class Binder {
     const dbc::Signal& s = codec_->signal(h);
     if (s.choices.empty()) return true;
     for (const Choice& c : expected) {
-      const auto it =
-          std::find_if(s.choices.begin(), s.choices.end(),
-                       [&](const dbc::ValueDescription& v) { return v.text == c.text; });
-      if (it == s.choices.end() || it->value != c.value) {
+      const auto raw = codec_->find_choice(h, c.text);
+      if (!raw || *raw != static_cast<std::uint64_t>(c.value)) {
         fail(where(s.name, fmt::format("value table must map \"{}\" to {}", c.text, c.value)));
         return false;
       }
@@ -297,11 +295,13 @@ std::expected<CyclicFrameEncoder, std::string> CyclicFrameEncoder::create(
   if (!b.choices(*status, kStatusChoices) || !b.layout(angle.size)) return std::unexpected(b.error);
   a = AngleSignals{*status, *security, *angle_sig, *turns, *velocity};
 
+  // The SNA raw value, looked up once here (the per-frame path only copies it): the VAL_ "SNA"
+  // entry, else all ones.
   const dbc::Signal& angle_def = angle_codec->signal(a.angle);
-  std::uint64_t sna =
-      (angle_def.length >= 64) ? ~std::uint64_t{0} : (std::uint64_t{1} << angle_def.length) - 1;
-  for (const dbc::ValueDescription& v : angle_def.choices)
-    if (v.text == "SNA") sna = static_cast<std::uint64_t>(v.value);
+  const auto sna_choice = angle_codec->find_choice(a.angle, "SNA");
+  const std::uint64_t sna = sna_choice               ? *sna_choice
+                            : angle_def.length >= 64 ? ~std::uint64_t{0}
+                                                     : (std::uint64_t{1} << angle_def.length) - 1;
   const double step = std::abs(angle_def.factor);
   const double max_deg = 360.0 - step;
   const auto max_raw = angle_codec->to_raw(a.angle, max_deg, protocol::RangePolicy::kClamp);
