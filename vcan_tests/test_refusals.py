@@ -54,14 +54,17 @@ def one_response(gw, frame_hex: str | None = None, expect_code: int | None = Non
     kernel time — so it is used for a few frames only.)"""
     c: g.CalClient = gw["client"]
     mark = gw["rx"].mark()
+    sent_at = time.time()  # the clock of the frames' kernel stamps
     if frame_hex is not None:
         data = bytes.fromhex(frame_hex)
         r = c.send_data(data, expect_code, with_cansend=use_cansend)
     else:
         args = dict(command)
         r = c.command(args.pop("Command"), **args)
-    time.sleep(settle)
-    answers = c.responses(mark, unasked=False)
+    # `settle` of bus time after the answer, and only answers stamped after the command was
+    # sent: a starved observer may still be receiving the previous command's answer.
+    gw["rx"].wait_bus_time(r.msg.timestamp + settle, cap=settle + h.OBSERVER_WAIT_S)
+    answers = [a for a in c.responses(mark, unasked=False) if a.msg.timestamp >= sent_at]
     assert len(answers) == 1, f"{frame_hex or command}: {len(answers)} responses: {answers}"
     return r
 

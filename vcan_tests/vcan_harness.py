@@ -153,8 +153,9 @@ def wait_until(cond: Callable[[], bool], timeout: float, what: str, interval: fl
         time.sleep(interval)
 
 
-def run(argv: Sequence[str], timeout: float = 10.0, check: bool = True) -> subprocess.CompletedProcess:
-    """Run a short command (ip, tc, cansend ...), capture its output, fail with it if check."""
+def run(argv: Sequence[str], timeout: float = 60.0, check: bool = True) -> subprocess.CompletedProcess:
+    """Run a short command (ip, tc, cansend ...), capture its output, fail with it if check.
+    The timeout is a liveness cap (a starved guest took over 10 s for one `tc qdisc add`)."""
     p = subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout)
     if check and p.returncode != 0:
         raise AssertionError(f"{' '.join(argv)} exited {p.returncode}: {p.stderr.strip()}")
@@ -311,6 +312,18 @@ class FrameCollector:
                         f"({len(self._messages) - since} frames arrived; last: {tail}; "
                         f"receive errors: {self.errors[-3:]})")
                 self._cv.wait(left)
+
+    def wait_bus_time(self, t: float, cap: float = OBSERVER_WAIT_S) -> None:
+        """Wait until this collector has seen a frame stamped after t (guest CLOCK_REALTIME, as
+        time.time()): every frame on the bus before t has then been received, however late the
+        guest runs this observer. At most `cap` seconds of its own clock when nothing arrives."""
+        deadline = time.monotonic() + cap
+        with self._cv:
+            while not (self._messages and self._messages[-1].timestamp > t):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return
+                self._cv.wait(min(left, 0.5))
 
     def wait_for(self, pred: Callable[[can.Message], bool], timeout: float = 1.0,
                  since: int = 0, what: str = "") -> can.Message:
