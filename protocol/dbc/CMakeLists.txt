@@ -2,7 +2,12 @@
 add_library(agw_dbc STATIC
   src/model.cpp
   src/diagnostic.cpp
+  src/diagnostic_sink.cpp
   src/text_encoding.cpp
+  src/lexer.cpp
+  src/statement_parser.cpp
+  src/object_statements.cpp
+  src/reference_statements.cpp
   src/parser.cpp
   src/resolve.cpp
   src/layout_check.cpp

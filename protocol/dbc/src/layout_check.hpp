@@ -3,7 +3,7 @@
 #pragma once
 
 #include "protocol/dbc/model.hpp"
-#include "protocol/dbc/src/statements.hpp"
+#include "protocol/dbc/src/diagnostic_sink.hpp"
 
 namespace agw::protocol::dbc::detail {
 

@@ -1,54 +1,15 @@
-// protocol/dbc/src/statements.hpp — internal: the diagnostic sink shared by the parser phases and
-// the statements that refer to other objects, kept from phase 1 (syntax) for phase 2
-// (resolution), so that their order in the file does not matter.
+// protocol/dbc/src/statements.hpp — internal: the statements that refer to other objects, kept from
+// phase 1 (syntax) for phase 2 (resolution), so that their order in the file does not matter.
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "protocol/dbc/diagnostic.hpp"
 #include "protocol/dbc/model.hpp"
-#include "protocol/dbc/parser.hpp"
+#include "protocol/dbc/src/diagnostic_sink.hpp"
 
 namespace agw::protocol::dbc::detail {
-
-/// Collects diagnostics, caps their number (ParseLimits::max_diagnostics) and maps quirks to the
-/// severity of the mode (strict: error, tolerant: warning).
-class DiagnosticSink {
- public:
-  explicit DiagnosticSink(const ParseOptions& options)
-      : file_(options.file_name),
-        mode_(options.mode),
-        max_diagnostics_(options.limits.max_diagnostics) {}
-
-  void emit(Severity severity, SourceLocation location, std::string message);
-  void error(SourceLocation location, std::string message) {
-    emit(Severity::kError, location, std::move(message));
-  }
-  void warning(SourceLocation location, std::string message) {
-    emit(Severity::kWarning, location, std::move(message));
-  }
-  void note(SourceLocation location, std::string message) {
-    emit(Severity::kNote, location, std::move(message));
-  }
-  /// Something the spec forbids but real files do: error in strict mode, warning in tolerant.
-  void quirk(SourceLocation location, std::string message);
-
-  [[nodiscard]] Mode mode() const noexcept { return mode_; }
-  [[nodiscard]] bool stopped() const noexcept { return stopped_; }
-  [[nodiscard]] std::size_t errors() const noexcept { return errors_; }
-  std::vector<Diagnostic> take();
-
- private:
-  std::string file_;
-  Mode mode_;
-  std::size_t max_diagnostics_;
-  std::vector<Diagnostic> diagnostics_;
-  std::size_t errors_ = 0;
-  std::size_t suppressed_ = 0;
-  bool stopped_ = false;
-};
 
 struct CommentStatement {
   SourceLocation location;
