@@ -1,4 +1,4 @@
-// calib/io/angles_csv.hpp — ANGLES.csv, the output of `angle-calib apply` (issue 2 contract):
+// calib/io/angles_csv.hpp — ANGLES.csv, the output of `angle-calib apply` (a contract):
 //   t_s,angle_deg,position_deg,turns,velocity_dps,radius,flags
 // angle in [0, 360), position continuous multi-turn, flags the decimal bit mask of
 // calib::health. Numbers in the shortest form that reads back exactly.

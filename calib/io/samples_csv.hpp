@@ -1,4 +1,4 @@
-// calib/io/samples_csv.hpp — the samples CSV of issue 2 (a contract):
+// calib/io/samples_csv.hpp — the samples CSV (a contract):
 //   a header row; required columns t_s,sin_p,sin_n,cos_p,cos_n,q0,q1 (seconds, volts, 0/1) in
 //   any order; optional quadrant_count (integer in [−1024, 1023]); any other column is ignored
 //   unless asked for (a reference column such as shaft_deg). Blank lines are skipped.

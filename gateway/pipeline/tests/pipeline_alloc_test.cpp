@@ -1,4 +1,4 @@
-// Acceptance 2 of issue 4: no heap allocation per sample or per frame in steady state. The real
+// The per-sample path: no heap allocation per sample or per frame in steady state. The real
 // parts — the sim source, the pipeline, the command state machine with the real calibration
 // engine, the response queue and the frame codecs — run on an injected clock into a fake CAN
 // transmitter; global operator new is counted over 10 000 ticks (100 000 samples, 10 000

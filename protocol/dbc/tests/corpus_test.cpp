@@ -1,5 +1,5 @@
 
-// Acceptance on the shared cantools corpus (issue 3, items 1 and 3): every file parses — in strict
+// Conformance on the shared cantools corpus: every file parses — in strict
 // mode where cantools loads it strictly, tolerant otherwise — and the messages agree with what
 // cantools reports (id, extended flag, length, name); parse → write → parse is the identity.
 // The corpus is read from ${AGW_SHARED_DIR}/dbc-corpus; its absence is a test failure.
