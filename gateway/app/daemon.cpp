@@ -53,13 +53,13 @@ constexpr int kErrorFrameLogsPerSecond = 10;
 
 std::string_view link_words(can::LinkState s) {
   switch (s) {
-    case can::LinkState::up:
+    case can::LinkState::kUp:
       return "up";
-    case can::LinkState::down:
+    case can::LinkState::kDown:
       return "down (frames are dropped until it is up again)";
-    case can::LinkState::absent:
+    case can::LinkState::kAbsent:
       return "absent (waiting for the interface; re-binding when it appears)";
-    case can::LinkState::closed:
+    case can::LinkState::kClosed:
       return "closed";
   }
   return "?";
@@ -107,7 +107,7 @@ struct GatewayDaemon::Parts {
   std::uint64_t cycle_ticks = 0;  ///< ticks timed by the cycle counter
   bool end_of_stream = false;
   std::int64_t stop_ns = 0;  ///< CLOCK_MONOTONIC when the loop returned (signal or end)
-  can::LinkState logged_link = can::LinkState::closed;
+  can::LinkState logged_link = can::LinkState::kClosed;
   int error_frame_logs = 0;
   std::uint64_t error_frames_suppressed = 0;
   std::uint64_t watchdog_ticks = 0;
@@ -223,7 +223,7 @@ struct GatewayDaemon::Parts {
     const can::LinkState s = socket.link_state();
     if (s == logged_link) return;
     logged_link = s;
-    if (s == can::LinkState::up)
+    if (s == can::LinkState::kUp)
       log->notice("CAN {}: up", config.interface);
     else
       log->warning("CAN {}: {}", config.interface, link_words(s));
@@ -266,7 +266,7 @@ struct GatewayDaemon::Parts {
     calibrate_clocks();
     // The netlink monitor reports link changes; this check covers a monitor that could not be
     // opened or missed an event (and costs nothing while the link is up).
-    if (socket.link_state() != can::LinkState::up) socket.refresh_link();
+    if (socket.link_state() != can::LinkState::kUp) socket.refresh_link();
     note_link();
     if (error_frames_suppressed > 0) {
       log->warning("CAN {}: {} more error frames in the last second (not logged one by one)",

@@ -20,32 +20,32 @@ constexpr std::uint8_t bit(ProtocolViolation v) noexcept {
 }
 
 // The enums must stay the kernel's values.
-static_assert(bit(ErrorClass::tx_timeout) == CAN_ERR_TX_TIMEOUT);
-static_assert(bit(ErrorClass::lost_arbitration) == CAN_ERR_LOSTARB);
-static_assert(bit(ErrorClass::controller) == CAN_ERR_CRTL);
-static_assert(bit(ErrorClass::protocol) == CAN_ERR_PROT);
-static_assert(bit(ErrorClass::transceiver) == CAN_ERR_TRX);
-static_assert(bit(ErrorClass::no_ack) == CAN_ERR_ACK);
-static_assert(bit(ErrorClass::bus_off) == CAN_ERR_BUSOFF);
-static_assert(bit(ErrorClass::bus_error) == CAN_ERR_BUSERROR);
-static_assert(bit(ErrorClass::restarted) == CAN_ERR_RESTARTED);
-static_assert(bit(ErrorClass::counters) == CAN_ERR_CNT);
+static_assert(bit(ErrorClass::kTxTimeout) == CAN_ERR_TX_TIMEOUT);
+static_assert(bit(ErrorClass::kLostArbitration) == CAN_ERR_LOSTARB);
+static_assert(bit(ErrorClass::kController) == CAN_ERR_CRTL);
+static_assert(bit(ErrorClass::kProtocol) == CAN_ERR_PROT);
+static_assert(bit(ErrorClass::kTransceiver) == CAN_ERR_TRX);
+static_assert(bit(ErrorClass::kNoAck) == CAN_ERR_ACK);
+static_assert(bit(ErrorClass::kBusOff) == CAN_ERR_BUSOFF);
+static_assert(bit(ErrorClass::kBusError) == CAN_ERR_BUSERROR);
+static_assert(bit(ErrorClass::kRestarted) == CAN_ERR_RESTARTED);
+static_assert(bit(ErrorClass::kCounters) == CAN_ERR_CNT);
 static_assert(kAllErrorClasses == CAN_ERR_MASK);
-static_assert(bit(ControllerStatus::rx_overflow) == CAN_ERR_CRTL_RX_OVERFLOW);
-static_assert(bit(ControllerStatus::tx_overflow) == CAN_ERR_CRTL_TX_OVERFLOW);
-static_assert(bit(ControllerStatus::rx_warning) == CAN_ERR_CRTL_RX_WARNING);
-static_assert(bit(ControllerStatus::tx_warning) == CAN_ERR_CRTL_TX_WARNING);
-static_assert(bit(ControllerStatus::rx_passive) == CAN_ERR_CRTL_RX_PASSIVE);
-static_assert(bit(ControllerStatus::tx_passive) == CAN_ERR_CRTL_TX_PASSIVE);
-static_assert(bit(ControllerStatus::active) == CAN_ERR_CRTL_ACTIVE);
-static_assert(bit(ProtocolViolation::bit) == CAN_ERR_PROT_BIT);
-static_assert(bit(ProtocolViolation::form) == CAN_ERR_PROT_FORM);
-static_assert(bit(ProtocolViolation::stuff) == CAN_ERR_PROT_STUFF);
-static_assert(bit(ProtocolViolation::bit0) == CAN_ERR_PROT_BIT0);
-static_assert(bit(ProtocolViolation::bit1) == CAN_ERR_PROT_BIT1);
-static_assert(bit(ProtocolViolation::overload) == CAN_ERR_PROT_OVERLOAD);
-static_assert(bit(ProtocolViolation::active_error) == CAN_ERR_PROT_ACTIVE);
-static_assert(bit(ProtocolViolation::on_transmit) == CAN_ERR_PROT_TX);
+static_assert(bit(ControllerStatus::kRxOverflow) == CAN_ERR_CRTL_RX_OVERFLOW);
+static_assert(bit(ControllerStatus::kTxOverflow) == CAN_ERR_CRTL_TX_OVERFLOW);
+static_assert(bit(ControllerStatus::kRxWarning) == CAN_ERR_CRTL_RX_WARNING);
+static_assert(bit(ControllerStatus::kTxWarning) == CAN_ERR_CRTL_TX_WARNING);
+static_assert(bit(ControllerStatus::kRxPassive) == CAN_ERR_CRTL_RX_PASSIVE);
+static_assert(bit(ControllerStatus::kTxPassive) == CAN_ERR_CRTL_TX_PASSIVE);
+static_assert(bit(ControllerStatus::kActive) == CAN_ERR_CRTL_ACTIVE);
+static_assert(bit(ProtocolViolation::kBit) == CAN_ERR_PROT_BIT);
+static_assert(bit(ProtocolViolation::kForm) == CAN_ERR_PROT_FORM);
+static_assert(bit(ProtocolViolation::kStuff) == CAN_ERR_PROT_STUFF);
+static_assert(bit(ProtocolViolation::kBit0) == CAN_ERR_PROT_BIT0);
+static_assert(bit(ProtocolViolation::kBit1) == CAN_ERR_PROT_BIT1);
+static_assert(bit(ProtocolViolation::kOverload) == CAN_ERR_PROT_OVERLOAD);
+static_assert(bit(ProtocolViolation::kActiveError) == CAN_ERR_PROT_ACTIVE);
+static_assert(bit(ProtocolViolation::kOnTransmit) == CAN_ERR_PROT_TX);
 static_assert(CAN_ERR_DLC == 8);
 
 struct Named {
@@ -138,17 +138,17 @@ fmt::format_context::iterator put_bits(fmt::format_context::iterator out, const 
 }  // namespace
 
 std::optional<CanErrorState> CanErrorFrame::announced_state() const noexcept {
-  if (has(ErrorClass::bus_off)) return CanErrorState::bus_off;
-  if (has(ErrorClass::controller)) {
-    if (has(ControllerStatus::rx_passive) || has(ControllerStatus::tx_passive)) {
-      return CanErrorState::error_passive;
+  if (has(ErrorClass::kBusOff)) return CanErrorState::kBusOff;
+  if (has(ErrorClass::kController)) {
+    if (has(ControllerStatus::kRxPassive) || has(ControllerStatus::kTxPassive)) {
+      return CanErrorState::kErrorPassive;
     }
-    if (has(ControllerStatus::rx_warning) || has(ControllerStatus::tx_warning)) {
-      return CanErrorState::error_warning;
+    if (has(ControllerStatus::kRxWarning) || has(ControllerStatus::kTxWarning)) {
+      return CanErrorState::kErrorWarning;
     }
-    if (has(ControllerStatus::active)) return CanErrorState::error_active;
+    if (has(ControllerStatus::kActive)) return CanErrorState::kErrorActive;
   }
-  if (has(ErrorClass::restarted)) return CanErrorState::error_active;
+  if (has(ErrorClass::kRestarted)) return CanErrorState::kErrorActive;
   return std::nullopt;
 }
 
@@ -186,17 +186,17 @@ protocol::CanFrame encode_error_frame(const CanErrorFrame& e) noexcept {
 
 bool CanErrorTracker::update(const CanErrorFrame& e) noexcept {
   ++counters_.frames;
-  counters_.tx_timeout += e.has(ErrorClass::tx_timeout);
-  counters_.lost_arbitration += e.has(ErrorClass::lost_arbitration);
-  counters_.controller += e.has(ErrorClass::controller);
-  counters_.controller_rx_overflow += e.has(ControllerStatus::rx_overflow);
-  counters_.controller_tx_overflow += e.has(ControllerStatus::tx_overflow);
-  counters_.protocol += e.has(ErrorClass::protocol);
-  counters_.transceiver += e.has(ErrorClass::transceiver);
-  counters_.no_ack += e.has(ErrorClass::no_ack);
-  counters_.bus_off += e.has(ErrorClass::bus_off);
-  counters_.bus_error += e.has(ErrorClass::bus_error);
-  counters_.restarted += e.has(ErrorClass::restarted);
+  counters_.tx_timeout += e.has(ErrorClass::kTxTimeout);
+  counters_.lost_arbitration += e.has(ErrorClass::kLostArbitration);
+  counters_.controller += e.has(ErrorClass::kController);
+  counters_.controller_rx_overflow += e.has(ControllerStatus::kRxOverflow);
+  counters_.controller_tx_overflow += e.has(ControllerStatus::kTxOverflow);
+  counters_.protocol += e.has(ErrorClass::kProtocol);
+  counters_.transceiver += e.has(ErrorClass::kTransceiver);
+  counters_.no_ack += e.has(ErrorClass::kNoAck);
+  counters_.bus_off += e.has(ErrorClass::kBusOff);
+  counters_.bus_error += e.has(ErrorClass::kBusError);
+  counters_.restarted += e.has(ErrorClass::kRestarted);
   const auto next = e.announced_state();
   if (!next || *next == state_) return false;
   state_ = *next;
@@ -213,13 +213,13 @@ CanErrorState CanErrorTracker::take_worst_state() noexcept {
 
 std::string_view to_string(CanErrorState s) noexcept {
   switch (s) {
-    case CanErrorState::error_active:
+    case CanErrorState::kErrorActive:
       return "ERROR_ACTIVE";
-    case CanErrorState::error_warning:
+    case CanErrorState::kErrorWarning:
       return "ERROR_WARNING";
-    case CanErrorState::error_passive:
+    case CanErrorState::kErrorPassive:
       return "ERROR_PASSIVE";
-    case CanErrorState::bus_off:
+    case CanErrorState::kBusOff:
       return "BUS_OFF";
   }
   return "UNKNOWN";
@@ -243,7 +243,7 @@ auto fmt::formatter<agw::gateway::can::CanErrorFrame>::format(
       out = fmt::format_to(out, "{}", n.name);
     }
   }
-  if (e.has(ErrorClass::lost_arbitration)) {
+  if (e.has(ErrorClass::kLostArbitration)) {
     sep();
     if (e.arbitration_bit != 0) {
       out = fmt::format_to(out, "lost-arbitration at bit {}", e.arbitration_bit);
@@ -251,12 +251,12 @@ auto fmt::formatter<agw::gateway::can::CanErrorFrame>::format(
       out = fmt::format_to(out, "lost-arbitration");
     }
   }
-  if (e.has(ErrorClass::controller)) {
+  if (e.has(ErrorClass::kController)) {
     sep();
     out = fmt::format_to(out, "controller: ");
     out = put_bits(out, kControllerNames, e.controller);
   }
-  if (e.has(ErrorClass::protocol)) {
+  if (e.has(ErrorClass::kProtocol)) {
     sep();
     out = fmt::format_to(out, "protocol: ");
     out = put_bits(out, kProtocolNames, e.protocol);
@@ -269,7 +269,7 @@ auto fmt::formatter<agw::gateway::can::CanErrorFrame>::format(
       }
     }
   }
-  if (e.has(ErrorClass::transceiver)) {
+  if (e.has(ErrorClass::kTransceiver)) {
     sep();
     const std::string_view trx = name_of(kTransceiverNames, e.transceiver);
     if (!trx.empty()) {
@@ -280,7 +280,7 @@ auto fmt::formatter<agw::gateway::can::CanErrorFrame>::format(
       out = fmt::format_to(out, "transceiver: 0x{:02x}", e.transceiver);
     }
   }
-  if (e.has(ErrorClass::counters)) {
+  if (e.has(ErrorClass::kCounters)) {
     sep();
     out = fmt::format_to(out, "tec={} rec={}", e.tx_errors, e.rx_errors);
   }

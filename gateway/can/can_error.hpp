@@ -20,47 +20,47 @@ namespace agw::gateway::can {
 
 /// Bus error state; the values are the DBC's Diagnostics.CanErrorState (VAL_ 401 CanErrorState).
 enum class CanErrorState : std::uint8_t {
-  error_active = 0,
-  error_warning = 1,
-  error_passive = 2,
-  bus_off = 3,
+  kErrorActive = 0,
+  kErrorWarning = 1,
+  kErrorPassive = 2,
+  kBusOff = 3,
 };
 
 /// Error classes: the bits of the error frame's id (same values as CAN_ERR_*).
 enum class ErrorClass : std::uint32_t {
-  tx_timeout = 0x001,        ///< CAN_ERR_TX_TIMEOUT
-  lost_arbitration = 0x002,  ///< CAN_ERR_LOSTARB, bit in data[0]
-  controller = 0x004,        ///< CAN_ERR_CRTL, ControllerStatus bits in data[1]
-  protocol = 0x008,          ///< CAN_ERR_PROT, data[2] type, data[3] location
-  transceiver = 0x010,       ///< CAN_ERR_TRX, data[4]
-  no_ack = 0x020,            ///< CAN_ERR_ACK
-  bus_off = 0x040,           ///< CAN_ERR_BUSOFF
-  bus_error = 0x080,         ///< CAN_ERR_BUSERROR
-  restarted = 0x100,         ///< CAN_ERR_RESTARTED (controller restarted after bus-off)
-  counters = 0x200,          ///< CAN_ERR_CNT: data[6] TX and data[7] RX error counters valid
+  kTxTimeout = 0x001,        ///< CAN_ERR_TX_TIMEOUT
+  kLostArbitration = 0x002,  ///< CAN_ERR_LOSTARB, bit in data[0]
+  kController = 0x004,       ///< CAN_ERR_CRTL, ControllerStatus bits in data[1]
+  kProtocol = 0x008,         ///< CAN_ERR_PROT, data[2] type, data[3] location
+  kTransceiver = 0x010,      ///< CAN_ERR_TRX, data[4]
+  kNoAck = 0x020,            ///< CAN_ERR_ACK
+  kBusOff = 0x040,           ///< CAN_ERR_BUSOFF
+  kBusError = 0x080,         ///< CAN_ERR_BUSERROR
+  kRestarted = 0x100,        ///< CAN_ERR_RESTARTED (controller restarted after bus-off)
+  kCounters = 0x200,         ///< CAN_ERR_CNT: data[6] TX and data[7] RX error counters valid
 };
 
 /// data[1] bits (same values as CAN_ERR_CRTL_*).
 enum class ControllerStatus : std::uint8_t {
-  rx_overflow = 0x01,
-  tx_overflow = 0x02,
-  rx_warning = 0x04,
-  tx_warning = 0x08,
-  rx_passive = 0x10,
-  tx_passive = 0x20,
-  active = 0x40,  ///< back to error active
+  kRxOverflow = 0x01,
+  kTxOverflow = 0x02,
+  kRxWarning = 0x04,
+  kTxWarning = 0x08,
+  kRxPassive = 0x10,
+  kTxPassive = 0x20,
+  kActive = 0x40,  ///< back to error active
 };
 
 /// data[2] bits (same values as CAN_ERR_PROT_*).
 enum class ProtocolViolation : std::uint8_t {
-  bit = 0x01,
-  form = 0x02,
-  stuff = 0x04,
-  bit0 = 0x08,  ///< unable to send a dominant bit
-  bit1 = 0x10,  ///< unable to send a recessive bit
-  overload = 0x20,
-  active_error = 0x40,  ///< active error announcement
-  on_transmit = 0x80,   ///< the error occurred while transmitting
+  kBit = 0x01,
+  kForm = 0x02,
+  kStuff = 0x04,
+  kBit0 = 0x08,  ///< unable to send a dominant bit
+  kBit1 = 0x10,  ///< unable to send a recessive bit
+  kOverload = 0x20,
+  kActiveError = 0x40,  ///< active error announcement
+  kOnTransmit = 0x80,   ///< the error occurred while transmitting
 };
 
 inline constexpr std::uint32_t kAllErrorClasses = 0x1FFFFFFFu;  // CAN_ERR_MASK
@@ -74,21 +74,21 @@ struct CanErrorFrame {
   std::uint8_t protocol = 0;     ///< data[2]: ProtocolViolation bits
   std::uint8_t location = 0;     ///< data[3]: CAN_ERR_PROT_LOC_* (where in the frame)
   std::uint8_t transceiver = 0;  ///< data[4]: CAN_ERR_TRX_*
-  std::uint8_t tx_errors = 0;    ///< data[6] (meaningful with ErrorClass::counters)
-  std::uint8_t rx_errors = 0;    ///< data[7] (meaningful with ErrorClass::counters)
+  std::uint8_t tx_errors = 0;    ///< data[6] (meaningful with ErrorClass::kCounters)
+  std::uint8_t rx_errors = 0;    ///< data[7] (meaningful with ErrorClass::kCounters)
 
   [[nodiscard]] constexpr bool has(ErrorClass c) const noexcept {
     return (classes & static_cast<std::uint32_t>(c)) != 0;
   }
   [[nodiscard]] constexpr bool has(ControllerStatus s) const noexcept {
-    return has(ErrorClass::controller) && (controller & static_cast<std::uint8_t>(s)) != 0;
+    return has(ErrorClass::kController) && (controller & static_cast<std::uint8_t>(s)) != 0;
   }
   [[nodiscard]] constexpr bool has(ProtocolViolation v) const noexcept {
-    return has(ErrorClass::protocol) && (protocol & static_cast<std::uint8_t>(v)) != 0;
+    return has(ErrorClass::kProtocol) && (protocol & static_cast<std::uint8_t>(v)) != 0;
   }
 
-  /// The bus state this frame announces, if it announces one: bus-off → bus_off; controller
-  /// status passive/warning/active (the worse of RX and TX wins); restarted → error_active.
+  /// The bus state this frame announces, if it announces one: bus-off → kBusOff; controller
+  /// status passive/warning/active (the worse of RX and TX wins); restarted → kErrorActive.
   /// Frames without state information (protocol errors, ACK, overflow only …) → nullopt; the
   /// error counters alone never change the state (drivers announce each transition).
   [[nodiscard]] std::optional<CanErrorState> announced_state() const noexcept;
@@ -121,7 +121,7 @@ struct CanErrorCounters {
   std::uint64_t state_changes = 0;
 };
 
-/// Follows the bus state through error frames; starts error_active.
+/// Follows the bus state through error frames; starts kErrorActive.
 class CanErrorTracker {
  public:
   /// Counts the frame's classes and applies its announced state. Returns true if the state
@@ -134,8 +134,8 @@ class CanErrorTracker {
   [[nodiscard]] const CanErrorCounters& counters() const noexcept { return counters_; }
 
  private:
-  CanErrorState state_ = CanErrorState::error_active;
-  CanErrorState worst_ = CanErrorState::error_active;
+  CanErrorState state_ = CanErrorState::kErrorActive;
+  CanErrorState worst_ = CanErrorState::kErrorActive;
   CanErrorCounters counters_;
 };
 

@@ -51,7 +51,7 @@ bool CanProbe::receive(protocol::CanFrame& frame, KernelTime& time,
 std::error_code CanProbe::send(const protocol::CanFrame& frame) noexcept {
   std::error_code ec;
   for (int attempt = 0; attempt < 1000; ++attempt) {
-    if (socket_.send(frame, ec) != SendResult::queue_full) return ec;
+    if (socket_.send(frame, ec) != SendResult::kQueueFull) return ec;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return ec;

@@ -56,7 +56,7 @@ CanSocket CanSocket::open(std::string_view interface, const CanSocketOptions& op
   CanSocket s;
   if (interface.empty() || interface.size() >= IFNAMSIZ ||
       interface.find('\0') != std::string_view::npos) {
-    ec = CanErrc::invalid_interface_name;
+    ec = CanErrc::kInvalidInterfaceName;
     return s;
   }
   std::copy(interface.begin(), interface.end(), s.name_.begin());
@@ -108,9 +108,9 @@ CanSocket CanSocket::open(std::string_view interface, const CanSocketOptions& op
     s.timestamps_ = true;
   }
 
-  s.link_ = LinkState::absent;
+  s.link_ = LinkState::kAbsent;
   if (auto e = s.refresh_link(); e) return fail(e);
-  if (s.link_ == LinkState::absent && !options.allow_absent) {
+  if (s.link_ == LinkState::kAbsent && !options.allow_absent) {
     return fail(errno_code(ENODEV));
   }
   s.counters_ = {};  // open() is not a transition
@@ -125,7 +125,7 @@ void CanSocket::close() noexcept {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
   ifindex_ = 0;
-  link_ = LinkState::closed;
+  link_ = LinkState::kClosed;
 }
 
 CanSocket::CanSocket(CanSocket&& other) noexcept
@@ -135,7 +135,7 @@ CanSocket::CanSocket(CanSocket&& other) noexcept
       timestamps_(other.timestamps_),
       ever_bound_(other.ever_bound_),
       tx_overflow_flag_(other.tx_overflow_flag_),
-      link_(std::exchange(other.link_, LinkState::closed)),
+      link_(std::exchange(other.link_, LinkState::kClosed)),
       name_(other.name_),
       last_kernel_drops_(other.last_kernel_drops_),
       filters_(std::move(other.filters_)),
@@ -153,7 +153,7 @@ CanSocket& CanSocket::operator=(CanSocket&& other) noexcept {
     timestamps_ = other.timestamps_;
     ever_bound_ = other.ever_bound_;
     tx_overflow_flag_ = other.tx_overflow_flag_;
-    link_ = std::exchange(other.link_, LinkState::closed);
+    link_ = std::exchange(other.link_, LinkState::kClosed);
     name_ = other.name_;
     last_kernel_drops_ = other.last_kernel_drops_;
     filters_ = std::move(other.filters_);
@@ -176,12 +176,12 @@ bool CanSocket::take_tx_overflow() noexcept {
 
 void CanSocket::set_link(LinkState s) noexcept {
   if (s == link_) return;
-  if (s == LinkState::down) ++counters_.link_down;
-  if (s == LinkState::absent) {
+  if (s == LinkState::kDown) ++counters_.link_down;
+  if (s == LinkState::kAbsent) {
     ++counters_.link_absent;
     ifindex_ = 0;
   }
-  if (s == LinkState::up) ++counters_.link_up;
+  if (s == LinkState::kUp) ++counters_.link_up;
   link_ = s;
 }
 
@@ -196,11 +196,11 @@ std::error_code CanSocket::apply_receive_filters() noexcept {
 }
 
 std::error_code CanSocket::refresh_link() noexcept {
-  if (fd_ < 0) return CanErrc::not_open;
+  if (fd_ < 0) return CanErrc::kNotOpen;
   LinkEvent link;
   if (const auto e = query_link(interface(), link); e) {
     if (e == std::errc::no_such_device) {
-      set_link(LinkState::absent);
+      set_link(LinkState::kAbsent);
       return {};
     }
     return e;
@@ -224,7 +224,7 @@ std::error_code CanSocket::refresh_link() noexcept {
       const int e = errno;
       if (e == ENODEV) {  // gone again, or not a CAN interface
         if (!ever_bound_) return errno_code(ENODEV);
-        set_link(LinkState::absent);
+        set_link(LinkState::kAbsent);
         return {};
       }
       ++counters_.rebind_failures;
@@ -237,7 +237,7 @@ std::error_code CanSocket::refresh_link() noexcept {
   // Whatever sk_err the socket still holds (ENETDOWN, ENODEV) describes a past we have just
   // re-read; drop it so that the next send does not fail with it.
   clear_pending_error(fd_);
-  set_link(up ? LinkState::up : LinkState::down);
+  set_link(up ? LinkState::kUp : LinkState::kDown);
   return {};
 }
 
@@ -247,7 +247,7 @@ bool CanSocket::on_link_event(const LinkEvent& event) noexcept {
                     event.name_view() == interface();
   if (!ours) return false;
   const LinkState before = link_;
-  if (event.removed && event.ifindex == ifindex_) set_link(LinkState::absent);
+  if (event.removed && event.ifindex == ifindex_) set_link(LinkState::kAbsent);
   (void)refresh_link();
   return link_ != before;
 }
@@ -255,37 +255,37 @@ bool CanSocket::on_link_event(const LinkEvent& event) noexcept {
 SendResult CanSocket::send(const protocol::CanFrame& frame, std::error_code& ec) noexcept {
   ec.clear();
   if (fd_ < 0) {
-    ec = CanErrc::not_open;
-    return SendResult::failed;
+    ec = CanErrc::kNotOpen;
+    return SendResult::kFailed;
   }
   if (frame.fd && !fd_enabled_) {
     ++counters_.tx_invalid;
-    ec = CanErrc::fd_not_enabled;
-    return SendResult::invalid_frame;
+    ec = CanErrc::kFdNotEnabled;
+    return SendResult::kInvalidFrame;
   }
   canfd_frame k;
   const std::size_t size = to_kernel(frame, k, ec);
   if (ec) {
     ++counters_.tx_invalid;
-    return SendResult::invalid_frame;
+    return SendResult::kInvalidFrame;
   }
-  if (link_ == LinkState::absent) {  // unbound: the kernel would say ENXIO
+  if (link_ == LinkState::kAbsent) {  // unbound: the kernel would say ENXIO
     ++counters_.tx_link_down;
     ec = errno_code(ENODEV);
-    return SendResult::link_down;
+    return SendResult::kLinkDown;
   }
   ++counters_.tx_calls;
   const ssize_t n = ::send(fd_, &k, size, MSG_DONTWAIT | MSG_NOSIGNAL);
   if (n == static_cast<ssize_t>(size)) {
     note_sent();
-    return SendResult::sent;
+    return SendResult::kSent;
   }
   return note_send_error(n < 0 ? errno : EMSGSIZE, ec);
 }
 
 void CanSocket::note_sent() noexcept {
   ++counters_.tx_frames;
-  if (link_ == LinkState::down) set_link(LinkState::up);  // it evidently is up
+  if (link_ == LinkState::kDown) set_link(LinkState::kUp);  // it evidently is up
 }
 
 SendResult CanSocket::note_send_error(int e, std::error_code& ec) noexcept {
@@ -293,20 +293,20 @@ SendResult CanSocket::note_send_error(int e, std::error_code& ec) noexcept {
   if (e == ENOBUFS || e == EAGAIN || e == EWOULDBLOCK) {
     ++counters_.tx_overflow;
     tx_overflow_flag_ = true;
-    return SendResult::queue_full;
+    return SendResult::kQueueFull;
   }
   if (e == ENETDOWN) {
     ++counters_.tx_link_down;
-    set_link(LinkState::down);
-    return SendResult::link_down;
+    set_link(LinkState::kDown);
+    return SendResult::kLinkDown;
   }
   if (is_link_gone(e)) {
     ++counters_.tx_link_down;
-    set_link(LinkState::absent);
-    return SendResult::link_down;
+    set_link(LinkState::kAbsent);
+    return SendResult::kLinkDown;
   }
   ++counters_.tx_errors;
-  return SendResult::failed;
+  return SendResult::kFailed;
 }
 
 void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
@@ -317,7 +317,7 @@ void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
     std::array<canfd_frame, kMaxBatch> k;
     std::array<iovec, kMaxBatch> iov;
     std::array<mmsghdr, kMaxBatch> msgs;
-    bool plain = m == 1 || fd_ < 0 || link_ == LinkState::absent;
+    bool plain = m == 1 || fd_ < 0 || link_ == LinkState::kAbsent;
     for (std::size_t j = 0; j < m && !plain; ++j) {
       std::error_code ec;
       const protocol::CanFrame& f = frames[i + j];
@@ -349,7 +349,7 @@ void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
       sent = static_cast<std::size_t>(n);
       for (std::size_t j = 0; j < sent; ++j) {
         note_sent();
-        results[i + j] = SendResult::sent;
+        results[i + j] = SendResult::kSent;
       }
       // A short count: frame i + n failed; its error comes with its own send() below.
       if (sent < m) {
@@ -375,7 +375,7 @@ void CanSocket::note_drops(std::uint32_t kernel_count) noexcept {
 bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_code& ec) noexcept {
   ec.clear();
   if (fd_ < 0) {
-    ec = CanErrc::not_open;
+    ec = CanErrc::kNotOpen;
     return false;
   }
   canfd_frame k;
@@ -392,9 +392,9 @@ bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_
     if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return false;
     ec = errno_code(e);
     if (e == ENETDOWN) {
-      set_link(LinkState::down);
+      set_link(LinkState::kDown);
     } else if (is_link_gone(e)) {
-      set_link(LinkState::absent);
+      set_link(LinkState::kAbsent);
     } else {
       ++counters_.rx_errors;
     }
@@ -404,7 +404,7 @@ bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_
   if (meta.has_drops) note_drops(meta.drops);
   if ((msg.msg_flags & MSG_TRUNC) != 0) {
     ++counters_.rx_invalid;
-    ec = CanErrc::unexpected_frame_size;
+    ec = CanErrc::kUnexpectedFrameSize;
     return false;
   }
   if (const auto e = from_kernel(&k, static_cast<std::size_t>(n), frame); e) {

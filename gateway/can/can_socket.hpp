@@ -53,14 +53,14 @@ struct CanSocketOptions {
   /// CAN_RAW_RECV_OWN_MSGS: receive our own frames (TX confirmation; tests).
   bool receive_own = false;
   /// SO_SNDBUF in bytes (the kernel doubles it, minimum ≈ 4.5 KiB ≈ 19 frames); 0 = default.
-  /// A small buffer turns ENOBUFS into EAGAIN (lely-core uses 0); both count as queue_full.
+  /// A small buffer turns ENOBUFS into EAGAIN (lely-core uses 0); both count as kQueueFull.
   int send_buffer = 0;
   /// SO_RCVBUF in bytes; 0 = default (≈ 200 KiB).
   int receive_buffer = 0;
   /// SO_TIMESTAMPNS: kernel receive timestamps in RxMetadata.
   bool timestamps = true;
   /// false: open() fails with ENODEV when the interface does not exist. true: open() succeeds
-  /// in LinkState::absent and binds when the interface appears.
+  /// in LinkState::kAbsent and binds when the interface appears.
   bool allow_absent = false;
 };
 
@@ -80,9 +80,9 @@ struct CanCounters {
   std::uint64_t tx_link_down = 0;     ///< dropped: interface down or absent
   std::uint64_t tx_invalid = 0;       ///< refused: frame not expressible
   std::uint64_t tx_errors = 0;        ///< dropped: other send errors
-  std::uint64_t link_down = 0;        ///< transitions into LinkState::down
-  std::uint64_t link_absent = 0;      ///< transitions into LinkState::absent
-  std::uint64_t link_up = 0;          ///< transitions into LinkState::up (not counting open())
+  std::uint64_t link_down = 0;        ///< transitions into LinkState::kDown
+  std::uint64_t link_absent = 0;      ///< transitions into LinkState::kAbsent
+  std::uint64_t link_up = 0;          ///< transitions into LinkState::kUp (not counting open())
   std::uint64_t rebinds = 0;          ///< successful binds to a new ifindex after the first bind
   std::uint64_t rebind_failures = 0;  ///< bind() failures while re-binding
   CanErrorCounters errors;            ///< error frames by class
@@ -91,7 +91,7 @@ struct CanCounters {
 class CanSocket {
  public:
   CanSocket() = default;  ///< closed
-  /// See the file comment. Errors: CanErrc::invalid_interface_name, errno from socket /
+  /// See the file comment. Errors: CanErrc::kInvalidInterfaceName, errno from socket /
   /// setsockopt / bind (EAFNOSUPPORT: no CAN in the kernel; ENODEV: no such CAN interface, or
   /// not a CAN interface; ENOPROTOOPT: CAN FD unsupported).
   static CanSocket open(std::string_view interface, const CanSocketOptions& options,
@@ -133,7 +133,7 @@ class CanSocket {
   /// discarded; …) — call again, more frames may follow.
   bool receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_code& ec) noexcept;
 
-  /// Re-reads the interface by name: absent → LinkState::absent; present with a different index
+  /// Re-reads the interface by name: absent → LinkState::kAbsent; present with a different index
   /// than the socket is bound to → bind (counted in rebinds); then up/down from IFF_UP.
   /// Returns an error only for unexpected failures (the link state covers the rest).
   std::error_code refresh_link() noexcept;
@@ -155,7 +155,7 @@ class CanSocket {
   bool timestamps_ = false;
   bool ever_bound_ = false;
   bool tx_overflow_flag_ = false;
-  LinkState link_ = LinkState::closed;
+  LinkState link_ = LinkState::kClosed;
   std::array<char, IFNAMSIZ> name_{};
   std::uint32_t last_kernel_drops_ = 0;
   // Receive filters, kept to re-apply on re-bind: the kernel forgets a socket's filter list

@@ -44,7 +44,7 @@ bool parse_link(const nlmsghdr* h, LinkEvent& ev) noexcept {
 }  // namespace
 
 std::error_code query_link(std::string_view name, LinkEvent& out) noexcept {
-  if (name.empty() || name.size() >= IFNAMSIZ) return CanErrc::invalid_interface_name;
+  if (name.empty() || name.size() >= IFNAMSIZ) return CanErrc::kInvalidInterfaceName;
   const int fd = ::socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE);
   if (fd < 0) return last_errno();
   const timeval limit{1, 0};  // never hang the loop on a kernel that does not answer
@@ -129,7 +129,7 @@ InterfaceMonitor& InterfaceMonitor::operator=(InterfaceMonitor&& other) noexcept
 }
 
 std::error_code InterfaceMonitor::drain(Handler handler, void* context) noexcept {
-  if (fd_ < 0) return CanErrc::not_open;
+  if (fd_ < 0) return CanErrc::kNotOpen;
   for (;;) {
     const ssize_t n = ::recv(fd_, buffer_.data(), buffer_.size(), MSG_DONTWAIT);
     if (n < 0) {

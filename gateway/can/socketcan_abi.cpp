@@ -61,24 +61,24 @@ std::size_t to_kernel(const protocol::CanFrame& frame, canfd_frame& out,
     id = CAN_ERR_FLAG | (frame.id & CAN_ERR_MASK);
   } else if (frame.extended) {
     if (frame.id > CAN_EFF_MASK) {
-      ec = CanErrc::invalid_id;
+      ec = CanErrc::kInvalidId;
       return 0;
     }
     id = frame.id | CAN_EFF_FLAG;
   } else {
     if (frame.id > CAN_SFF_MASK) {
-      ec = CanErrc::invalid_id;
+      ec = CanErrc::kInvalidId;
       return 0;
     }
     id = frame.id;
   }
   if (frame.fd) {
     if (frame.remote) {
-      ec = CanErrc::remote_fd_frame;
+      ec = CanErrc::kRemoteFdFrame;
       return 0;
     }
     if (!protocol::is_valid_fd_length(frame.len)) {
-      ec = CanErrc::invalid_length;
+      ec = CanErrc::kInvalidLength;
       return 0;
     }
     out.can_id = id;
@@ -88,7 +88,7 @@ std::size_t to_kernel(const protocol::CanFrame& frame, canfd_frame& out,
     return CANFD_MTU;
   }
   if (frame.len > CAN_MAX_DLEN) {
-    ec = CanErrc::invalid_length;
+    ec = CanErrc::kInvalidLength;
     return 0;
   }
   if (frame.remote) id |= CAN_RTR_FLAG;
@@ -100,13 +100,13 @@ std::size_t to_kernel(const protocol::CanFrame& frame, canfd_frame& out,
 
 std::error_code from_kernel(const void* data, std::size_t nbytes,
                             protocol::CanFrame& out) noexcept {
-  if (nbytes != CAN_MTU && nbytes != CANFD_MTU) return CanErrc::unexpected_frame_size;
+  if (nbytes != CAN_MTU && nbytes != CANFD_MTU) return CanErrc::kUnexpectedFrameSize;
   canfd_frame k{};
   std::memcpy(&k, data, nbytes);
   protocol::CanFrame f;
   f.fd = nbytes == CANFD_MTU;
   if (f.fd ? !protocol::is_valid_fd_length(k.len) : k.len > CAN_MAX_DLEN) {
-    return CanErrc::invalid_length;
+    return CanErrc::kInvalidLength;
   }
   if ((k.can_id & CAN_ERR_FLAG) != 0) {
     f.error = true;

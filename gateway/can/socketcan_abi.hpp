@@ -55,13 +55,13 @@ struct CanFilter {
 
 /// Fills `out` (a canfd_frame, whose first CAN_MTU bytes are a can_frame for classic frames)
 /// and returns the number of bytes to send, CAN_MTU or CANFD_MTU. Errors (nothing written that
-/// matters, returns 0): CanErrc::invalid_id, invalid_length, remote_fd_frame. Error frames are
+/// matters, returns 0): CanErrc::kInvalidId, invalid_length, remote_fd_frame. Error frames are
 /// allowed (class bits in id) so that tests can inject them on vcan.
 std::size_t to_kernel(const protocol::CanFrame& frame, canfd_frame& out,
                       std::error_code& ec) noexcept;
 
 /// Parses `nbytes` of a received frame (CAN_MTU: can_frame, CANFD_MTU: canfd_frame).
-/// Errors: CanErrc::unexpected_frame_size, invalid_length (classic len > 8 or bad FD length).
+/// Errors: CanErrc::kUnexpectedFrameSize, invalid_length (classic len > 8 or bad FD length).
 std::error_code from_kernel(const void* data, std::size_t nbytes, protocol::CanFrame& out) noexcept;
 
 /// Reads the timestamp (SCM_TIMESTAMPNS, SCM_TIMESTAMP, SCM_TIMESTAMPING software stamp, old

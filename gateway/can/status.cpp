@@ -11,19 +11,19 @@ class CanCategory final : public std::error_category {
   const char* name() const noexcept override { return "agw.can"; }
   std::string message(int code) const override {
     switch (static_cast<CanErrc>(code)) {
-      case CanErrc::invalid_id:
+      case CanErrc::kInvalidId:
         return "CAN id out of range (11 bits standard, 29 bits extended)";
-      case CanErrc::invalid_length:
+      case CanErrc::kInvalidLength:
         return "invalid CAN payload length (classic: 0..8; FD: 0..8, 12, 16, 20, 24, 32, 48, 64)";
-      case CanErrc::remote_fd_frame:
+      case CanErrc::kRemoteFdFrame:
         return "CAN FD has no remote frames";
-      case CanErrc::fd_not_enabled:
+      case CanErrc::kFdNotEnabled:
         return "CAN FD frame on a socket opened without CAN FD";
-      case CanErrc::unexpected_frame_size:
+      case CanErrc::kUnexpectedFrameSize:
         return "received a frame of unexpected size (neither CAN_MTU nor CANFD_MTU)";
-      case CanErrc::invalid_interface_name:
+      case CanErrc::kInvalidInterfaceName:
         return "invalid CAN interface name (empty or longer than 15 characters)";
-      case CanErrc::not_open:
+      case CanErrc::kNotOpen:
         return "CAN socket is not open";
     }
     return "unknown agw.can error " + std::to_string(code);
@@ -39,13 +39,13 @@ const std::error_category& can_category() noexcept {
 
 std::string_view to_string(LinkState s) noexcept {
   switch (s) {
-    case LinkState::closed:
+    case LinkState::kClosed:
       return "closed";
-    case LinkState::up:
+    case LinkState::kUp:
       return "up";
-    case LinkState::down:
+    case LinkState::kDown:
       return "down";
-    case LinkState::absent:
+    case LinkState::kAbsent:
       return "absent";
   }
   return "unknown";
@@ -53,15 +53,15 @@ std::string_view to_string(LinkState s) noexcept {
 
 std::string_view to_string(SendResult r) noexcept {
   switch (r) {
-    case SendResult::sent:
+    case SendResult::kSent:
       return "sent";
-    case SendResult::queue_full:
+    case SendResult::kQueueFull:
       return "queue-full";
-    case SendResult::link_down:
+    case SendResult::kLinkDown:
       return "link-down";
-    case SendResult::invalid_frame:
+    case SendResult::kInvalidFrame:
       return "invalid-frame";
-    case SendResult::failed:
+    case SendResult::kFailed:
       return "failed";
   }
   return "unknown";

@@ -11,31 +11,31 @@ namespace agw::gateway::can {
 
 /// Where a CanSocket stands with its interface.
 enum class LinkState : std::uint8_t {
-  closed,  ///< no socket (default-constructed, moved-from or failed open)
-  up,      ///< bound, interface administratively up: frames flow
-  down,    ///< bound, interface down (ENETDOWN): sends are dropped; resumes when it is up again
-  absent,  ///< interface removed (ENODEV) or not there yet: unbound, re-bound when it reappears
+  kClosed,  ///< no socket (default-constructed, moved-from or failed open)
+  kUp,      ///< bound, interface administratively up: frames flow
+  kDown,    ///< bound, interface down (ENETDOWN): sends are dropped; resumes when it is up again
+  kAbsent,  ///< interface removed (ENODEV) or not there yet: unbound, re-bound when it reappears
 };
 
-/// Outcome of CanSocket::send(). Only `sent` means the frame reached the kernel's TX path.
+/// Outcome of CanSocket::send(). Only `kSent` means the frame reached the kernel's TX path.
 enum class SendResult : std::uint8_t {
-  sent,
-  queue_full,     ///< ENOBUFS (qdisc/TX queue full) or EAGAIN (send buffer): dropped, counted
-  link_down,      ///< ENETDOWN / ENODEV / ENXIO, or the link is known absent: dropped, counted
-  invalid_frame,  ///< the CanFrame cannot be expressed (bad id/length, FD not enabled): nothing
+  kSent,
+  kQueueFull,     ///< ENOBUFS (qdisc/TX queue full) or EAGAIN (send buffer): dropped, counted
+  kLinkDown,      ///< ENETDOWN / ENODEV / ENXIO, or the link is known absent: dropped, counted
+  kInvalidFrame,  ///< the CanFrame cannot be expressed (bad id/length, FD not enabled): nothing
                   ///< sent
-  failed,         ///< any other error (see the error_code): dropped, counted
+  kFailed,        ///< any other error (see the error_code): dropped, counted
 };
 
 /// Errors of this layer that errno has no name for. Kernel errors stay std::system_category.
 enum class CanErrc {
-  invalid_id = 1,          ///< id beyond 11 bits (standard) or 29 bits (extended)
-  invalid_length,          ///< classic len > 8, or not a valid CAN FD length
-  remote_fd_frame,         ///< CAN FD has no remote frames
-  fd_not_enabled,          ///< FD frame on a socket opened without fd_frames
-  unexpected_frame_size,   ///< recvmsg returned neither CAN_MTU nor CANFD_MTU bytes
-  invalid_interface_name,  ///< empty or longer than IFNAMSIZ-1
-  not_open,                ///< operation on a closed socket
+  kInvalidId = 1,         ///< id beyond 11 bits (standard) or 29 bits (extended)
+  kInvalidLength,         ///< classic len > 8, or not a valid CAN FD length
+  kRemoteFdFrame,         ///< CAN FD has no remote frames
+  kFdNotEnabled,          ///< FD frame on a socket opened without fd_frames
+  kUnexpectedFrameSize,   ///< recvmsg returned neither CAN_MTU nor CANFD_MTU bytes
+  kInvalidInterfaceName,  ///< empty or longer than IFNAMSIZ-1
+  kNotOpen,               ///< operation on a closed socket
 };
 
 [[nodiscard]] const std::error_category& can_category() noexcept;

@@ -47,13 +47,13 @@ EventLoop::EventLoop(std::error_code& ec) {
     init_error_ = ec = last_errno();
     return;
   }
-  make_entry(Kind::wake, wake_fd_, EPOLLIN, ec);
+  make_entry(Kind::kWake, wake_fd_, EPOLLIN, ec);
   if (ec) init_error_ = ec;
 }
 
 EventLoop::~EventLoop() {
   for (auto& e : entries_) {
-    if (e.kind == Kind::timer || e.kind == Kind::signal) close_fd(e.fd);
+    if (e.kind == Kind::kTimer || e.kind == Kind::kSignal) close_fd(e.fd);
   }
   close_fd(wake_fd_);
   close_fd(epoll_fd_);
@@ -108,7 +108,7 @@ EventLoop::Entry* EventLoop::lookup(EntryId id) noexcept {
   const std::uint64_t low = id.value & kIndexMask;
   if (low == 0 || low > entries_.size()) return nullptr;
   Entry& e = entries_[static_cast<std::size_t>(low - 1)];
-  if (e.kind == Kind::free || e.zombie || e.generation != (id.value >> 32)) return nullptr;
+  if (e.kind == Kind::kFree || e.zombie || e.generation != (id.value >> 32)) return nullptr;
   return &e;
 }
 
@@ -121,14 +121,15 @@ EntryId EventLoop::add_fd(int fd, std::uint32_t events, FdCallback callback, std
     ec = std::make_error_code(std::errc::invalid_argument);
     return {};
   }
-  const EntryId id = make_entry(Kind::fd, fd, events, ec);
+  const EntryId id = make_entry(Kind::kFd, fd, events, ec);
   if (!ec) lookup(id)->on_fd = std::move(callback);
   return id;
 }
 
 std::error_code EventLoop::modify_fd(EntryId id, std::uint32_t events) {
   Entry* e = lookup(id);
-  if (e == nullptr || e->kind != Kind::fd) return std::make_error_code(std::errc::invalid_argument);
+  if (e == nullptr || e->kind != Kind::kFd)
+    return std::make_error_code(std::errc::invalid_argument);
   epoll_event ev{};
   ev.events = events;
   ev.data.u64 = id.value;
@@ -146,7 +147,7 @@ EntryId EventLoop::add_timer(TimerCallback callback, std::error_code& ec) {
     ec = last_errno();
     return {};
   }
-  const EntryId id = make_entry(Kind::timer, fd, EPOLLIN, ec);
+  const EntryId id = make_entry(Kind::kTimer, fd, EPOLLIN, ec);
   if (ec) {
     ::close(fd);
     return {};
@@ -179,7 +180,7 @@ EntryId EventLoop::add_periodic_read_after(Duration period, TimerCallback callba
 
 std::uint64_t EventLoop::read_timer(EntryId timer) noexcept {
   Entry* e = lookup(timer);
-  if (e == nullptr || e->kind != Kind::timer) return 0;
+  if (e == nullptr || e->kind != Kind::kTimer) return 0;
   e->read_done = true;
   return take_expirations(*e);
 }
@@ -214,7 +215,7 @@ EntryId EventLoop::add_oneshot(Duration delay, TimerCallback callback, std::erro
 
 std::error_code EventLoop::arm_periodic(EntryId timer, TimePoint first, Duration period) {
   Entry* e = lookup(timer);
-  if (e == nullptr || e->kind != Kind::timer || period <= Duration::zero()) {
+  if (e == nullptr || e->kind != Kind::kTimer || period <= Duration::zero()) {
     return std::make_error_code(std::errc::invalid_argument);
   }
   // it_value == 0 would disarm; any real deadline is after boot, so clamp to 1 ns.
@@ -229,7 +230,7 @@ std::error_code EventLoop::arm_periodic(EntryId timer, TimePoint first, Duration
 
 std::error_code EventLoop::arm_at(EntryId timer, TimePoint deadline) {
   Entry* e = lookup(timer);
-  if (e == nullptr || e->kind != Kind::timer) {
+  if (e == nullptr || e->kind != Kind::kTimer) {
     return std::make_error_code(std::errc::invalid_argument);
   }
   const Duration since_boot = std::max(deadline.time_since_epoch(), Duration{1});
@@ -243,7 +244,7 @@ std::error_code EventLoop::arm_at(EntryId timer, TimePoint deadline) {
 
 std::error_code EventLoop::arm_after(EntryId timer, Duration delay) {
   Entry* e = lookup(timer);
-  if (e == nullptr || e->kind != Kind::timer) {
+  if (e == nullptr || e->kind != Kind::kTimer) {
     return std::make_error_code(std::errc::invalid_argument);
   }
   const itimerspec spec{timespec{0, 0}, to_timespec(std::max(delay, Duration{1}))};
@@ -256,7 +257,7 @@ std::error_code EventLoop::arm_after(EntryId timer, Duration delay) {
 
 std::error_code EventLoop::disarm(EntryId timer) {
   Entry* e = lookup(timer);
-  if (e == nullptr || e->kind != Kind::timer) {
+  if (e == nullptr || e->kind != Kind::kTimer) {
     return std::make_error_code(std::errc::invalid_argument);
   }
   const itimerspec spec{};
@@ -266,7 +267,7 @@ std::error_code EventLoop::disarm(EntryId timer) {
 
 TimerStats EventLoop::timer_stats(EntryId timer) const noexcept {
   const Entry* e = lookup(timer);
-  if (e == nullptr || e->kind != Kind::timer) return {};
+  if (e == nullptr || e->kind != Kind::kTimer) return {};
   return e->stats;
 }
 
@@ -297,7 +298,7 @@ std::error_code EventLoop::handle_signals(std::initializer_list<int> signals,
     const int fd = ::signalfd(-1, &handled_, SFD_NONBLOCK | SFD_CLOEXEC);
     if (fd < 0) return last_errno();
     std::error_code ec;
-    signal_entry_ = make_entry(Kind::signal, fd, EPOLLIN, ec);
+    signal_entry_ = make_entry(Kind::kSignal, fd, EPOLLIN, ec);
     if (ec) {
       ::close(fd);
       return ec;
@@ -314,7 +315,7 @@ std::error_code EventLoop::stop_on_signals() {
 
 std::error_code EventLoop::remove(EntryId id) {
   Entry* e = lookup(id);
-  if (e == nullptr || e->kind == Kind::wake) {
+  if (e == nullptr || e->kind == Kind::kWake) {
     return std::make_error_code(std::errc::invalid_argument);
   }
   std::error_code result;
@@ -322,14 +323,14 @@ std::error_code EventLoop::remove(EntryId id) {
     // A watched fd closed by its owner before remove() has already left the epoll set.
     if (errno != EBADF && errno != ENOENT) result = last_errno();
   }
-  if (e->kind == Kind::timer || e->kind == Kind::signal) close_fd(e->fd);
+  if (e->kind == Kind::kTimer || e->kind == Kind::kSignal) close_fd(e->fd);
   if (id == signal_entry_) signal_entry_ = {};
   ++e->generation;  // events already queued for this id are now stale
   if (e->generation == 0) e->generation = 1;
   if (dispatching_) {
     e->zombie = true;  // its callback may be running: free it after the batch
   } else {
-    e->kind = Kind::free;
+    e->kind = Kind::kFree;
     e->on_fd = nullptr;
     e->on_timer = nullptr;
     free_slots_.push_back(static_cast<int>((id.value & kIndexMask) - 1));
@@ -342,7 +343,7 @@ void EventLoop::release_zombies() noexcept {
     Entry& e = entries_[i];
     if (!e.zombie) continue;
     e.zombie = false;
-    e.kind = Kind::free;
+    e.kind = Kind::kFree;
     e.on_fd = nullptr;
     e.on_timer = nullptr;
     free_slots_.push_back(static_cast<int>(i));
@@ -391,11 +392,11 @@ void EventLoop::dispatch(const epoll_event& ev) noexcept {
     return;
   }
   switch (e->kind) {
-    case Kind::fd:
+    case Kind::kFd:
       ++counters_.fd_events;
       e->on_fd(ev.events);
       break;
-    case Kind::timer: {
+    case Kind::kTimer: {
       if (e->read_after) {
         // The callback first (its work must not wait for the read), then the read.
         const EntryId id{ev.data.u64};
@@ -414,16 +415,16 @@ void EventLoop::dispatch(const epoll_event& ev) noexcept {
       e->on_timer(expirations);
       break;
     }
-    case Kind::signal:
+    case Kind::kSignal:
       dispatch_signals(*e);
       break;
-    case Kind::wake: {
+    case Kind::kWake: {
       std::uint64_t value = 0;
       ++counters_.fd_reads;
       [[maybe_unused]] const auto r = ::read(wake_fd_, &value, sizeof value);
       break;
     }
-    case Kind::free:
+    case Kind::kFree:
       break;
   }
 }

@@ -155,9 +155,9 @@ class EventLoop {
   [[nodiscard]] LoopCounters counters() const noexcept { return counters_; }
 
  private:
-  enum class Kind : std::uint8_t { free, fd, timer, signal, wake };
+  enum class Kind : std::uint8_t { kFree, kFd, kTimer, kSignal, kWake };
   struct Entry {
-    Kind kind = Kind::free;
+    Kind kind = Kind::kFree;
     bool zombie = false;  // removed during the current dispatch; reused after it
     int fd = -1;          // watched fd (not owned) or owned timerfd/signalfd/eventfd
     std::uint32_t generation = 1;

@@ -62,7 +62,7 @@ struct DiagnosticsValues {
   bool sensor_stale = false;
   bool calibration_invalid = false;
   bool tx_overflow = false;
-  can::CanErrorState can_state = can::CanErrorState::error_active;
+  can::CanErrorState can_state = can::CanErrorState::kErrorActive;
   double radius_percent = 0.0;
   double offset_drift_sin_mv = 0.0;
   double offset_drift_cos_mv = 0.0;

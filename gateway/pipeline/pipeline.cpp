@@ -137,7 +137,7 @@ TickOutcome Pipeline::tick(const TickTime& time) noexcept {
                     std::span<can::SendResult>(results_.data(), n));
     ++counters_.send_calls;
     for (std::size_t i = 0; i < n; ++i)
-      if (results_[i] != can::SendResult::sent) ++counters_.frames_not_sent;
+      if (results_[i] != can::SendResult::kSent) ++counters_.frames_not_sent;
     if (record) {
       t.result = static_cast<std::uint8_t>(results_[0]);
       timing_->record(t);

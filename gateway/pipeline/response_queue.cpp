@@ -5,15 +5,15 @@ namespace agw::gateway {
 
 bool ResponseQueue::try_send(const protocol::CanFrame& frame) noexcept {
   switch (tx_->send(frame)) {
-    case can::SendResult::sent:
+    case can::SendResult::kSent:
       ++counters_.sent;
       return true;
-    case can::SendResult::invalid_frame:
+    case can::SendResult::kInvalidFrame:
       ++counters_.invalid;
       return true;
-    case can::SendResult::queue_full:
-    case can::SendResult::link_down:
-    case can::SendResult::failed:
+    case can::SendResult::kQueueFull:
+    case can::SendResult::kLinkDown:
+    case can::SendResult::kFailed:
       break;
   }
   return false;

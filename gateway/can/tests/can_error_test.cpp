@@ -40,18 +40,18 @@ TEST(CanErrorDecode, ReadsEveryField) {
   f.data[0] = 12;
   const auto e = decode_error_frame(f);
   ASSERT_TRUE(e);
-  EXPECT_TRUE(e->has(ErrorClass::lost_arbitration));
-  EXPECT_TRUE(e->has(ErrorClass::controller));
-  EXPECT_TRUE(e->has(ErrorClass::protocol));
-  EXPECT_TRUE(e->has(ErrorClass::transceiver));
-  EXPECT_TRUE(e->has(ErrorClass::counters));
-  EXPECT_FALSE(e->has(ErrorClass::bus_off));
+  EXPECT_TRUE(e->has(ErrorClass::kLostArbitration));
+  EXPECT_TRUE(e->has(ErrorClass::kController));
+  EXPECT_TRUE(e->has(ErrorClass::kProtocol));
+  EXPECT_TRUE(e->has(ErrorClass::kTransceiver));
+  EXPECT_TRUE(e->has(ErrorClass::kCounters));
+  EXPECT_FALSE(e->has(ErrorClass::kBusOff));
   EXPECT_EQ(e->arbitration_bit, 12);
-  EXPECT_TRUE(e->has(ControllerStatus::tx_passive));
-  EXPECT_FALSE(e->has(ControllerStatus::rx_passive));
-  EXPECT_TRUE(e->has(ProtocolViolation::stuff));
-  EXPECT_TRUE(e->has(ProtocolViolation::on_transmit));
-  EXPECT_FALSE(e->has(ProtocolViolation::form));
+  EXPECT_TRUE(e->has(ControllerStatus::kTxPassive));
+  EXPECT_FALSE(e->has(ControllerStatus::kRxPassive));
+  EXPECT_TRUE(e->has(ProtocolViolation::kStuff));
+  EXPECT_TRUE(e->has(ProtocolViolation::kOnTransmit));
+  EXPECT_FALSE(e->has(ProtocolViolation::kForm));
   EXPECT_EQ(e->location, CAN_ERR_PROT_LOC_CRC_SEQ);
   EXPECT_EQ(e->transceiver, CAN_ERR_TRX_CANH_SHORT_TO_GND);
   EXPECT_EQ(e->tx_errors, 130);
@@ -62,7 +62,7 @@ TEST(CanErrorDecode, DetailBitsWithoutTheirClassDoNotCount) {
   // data[1] has passive bits but the controller class is not set: not a controller report.
   const auto e = decode_error_frame(kernel_error_frame(CAN_ERR_ACK, CAN_ERR_CRTL_RX_PASSIVE));
   ASSERT_TRUE(e);
-  EXPECT_FALSE(e->has(ControllerStatus::rx_passive));
+  EXPECT_FALSE(e->has(ControllerStatus::kRxPassive));
   EXPECT_FALSE(e->announced_state().has_value());
 }
 
@@ -72,7 +72,7 @@ TEST(CanErrorDecode, ShortFrameReadsMissingBytesAsZero) {
   f.len = 2;
   const auto e = decode_error_frame(f);
   ASSERT_TRUE(e);
-  EXPECT_TRUE(e->has(ControllerStatus::rx_warning));
+  EXPECT_TRUE(e->has(ControllerStatus::kRxWarning));
   EXPECT_EQ(e->tx_errors, 0);
 }
 
@@ -112,24 +112,24 @@ TEST_P(AnnouncedState, FromClassesAndControllerBits) {
 INSTANTIATE_TEST_SUITE_P(
     Kernel, AnnouncedState,
     ::testing::Values(
-        StateCase{"bus-off", CAN_ERR_BUSOFF, 0, CanErrorState::bus_off},
+        StateCase{"bus-off", CAN_ERR_BUSOFF, 0, CanErrorState::kBusOff},
         StateCase{"bus-off wins over controller bits", CAN_ERR_BUSOFF | CAN_ERR_CRTL,
-                  CAN_ERR_CRTL_TX_WARNING, CanErrorState::bus_off},
+                  CAN_ERR_CRTL_TX_WARNING, CanErrorState::kBusOff},
         StateCase{"rx warning", CAN_ERR_CRTL, CAN_ERR_CRTL_RX_WARNING,
-                  CanErrorState::error_warning},
+                  CanErrorState::kErrorWarning},
         StateCase{"tx warning", CAN_ERR_CRTL, CAN_ERR_CRTL_TX_WARNING,
-                  CanErrorState::error_warning},
+                  CanErrorState::kErrorWarning},
         StateCase{"rx passive", CAN_ERR_CRTL, CAN_ERR_CRTL_RX_PASSIVE,
-                  CanErrorState::error_passive},
+                  CanErrorState::kErrorPassive},
         StateCase{"tx passive", CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE,
-                  CanErrorState::error_passive},
+                  CanErrorState::kErrorPassive},
         // can_change_state() sets one bit for TX and one for RX: the worse one is the state.
         StateCase{"tx active + rx warning", CAN_ERR_CRTL,
-                  CAN_ERR_CRTL_ACTIVE | CAN_ERR_CRTL_RX_WARNING, CanErrorState::error_warning},
+                  CAN_ERR_CRTL_ACTIVE | CAN_ERR_CRTL_RX_WARNING, CanErrorState::kErrorWarning},
         StateCase{"tx passive + rx warning", CAN_ERR_CRTL,
-                  CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_RX_WARNING, CanErrorState::error_passive},
-        StateCase{"back to active", CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE, CanErrorState::error_active},
-        StateCase{"restarted", CAN_ERR_RESTARTED, 0, CanErrorState::error_active},
+                  CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_RX_WARNING, CanErrorState::kErrorPassive},
+        StateCase{"back to active", CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE, CanErrorState::kErrorActive},
+        StateCase{"restarted", CAN_ERR_RESTARTED, 0, CanErrorState::kErrorActive},
         StateCase{"overflow only", CAN_ERR_CRTL, CAN_ERR_CRTL_RX_OVERFLOW, std::nullopt},
         StateCase{"protocol only", CAN_ERR_PROT | CAN_ERR_BUSERROR, 0, std::nullopt},
         StateCase{"no ack", CAN_ERR_ACK, 0, std::nullopt},
@@ -139,21 +139,21 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(CanErrorTracker, FollowsTheLifeOfAController) {
   CanErrorTracker t;
-  EXPECT_EQ(t.state(), CanErrorState::error_active);
+  EXPECT_EQ(t.state(), CanErrorState::kErrorActive);
   const auto feed = [&](std::uint32_t classes, std::uint8_t d1 = 0) {
     return t.update(*decode_error_frame(kernel_error_frame(classes, d1)));
   };
   EXPECT_TRUE(feed(CAN_ERR_CRTL, CAN_ERR_CRTL_TX_WARNING));
-  EXPECT_EQ(t.state(), CanErrorState::error_warning);
+  EXPECT_EQ(t.state(), CanErrorState::kErrorWarning);
   EXPECT_FALSE(feed(CAN_ERR_PROT | CAN_ERR_BUSERROR)) << "protocol errors do not change state";
-  EXPECT_EQ(t.state(), CanErrorState::error_warning);
+  EXPECT_EQ(t.state(), CanErrorState::kErrorWarning);
   EXPECT_TRUE(feed(CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE));
-  EXPECT_EQ(t.state(), CanErrorState::error_passive);
+  EXPECT_EQ(t.state(), CanErrorState::kErrorPassive);
   EXPECT_TRUE(feed(CAN_ERR_BUSOFF));
-  EXPECT_EQ(t.state(), CanErrorState::bus_off);
+  EXPECT_EQ(t.state(), CanErrorState::kBusOff);
   EXPECT_FALSE(feed(CAN_ERR_BUSOFF)) << "repeated bus-off: no change";
   EXPECT_TRUE(feed(CAN_ERR_RESTARTED));
-  EXPECT_EQ(t.state(), CanErrorState::error_active);
+  EXPECT_EQ(t.state(), CanErrorState::kErrorActive);
 
   const CanErrorCounters& c = t.counters();
   EXPECT_EQ(c.frames, 6u);
@@ -191,25 +191,25 @@ TEST(CanErrorTracker, WorstStateSinceLastReportKeepsAShortBusOff) {
   CanErrorTracker t;
   t.update(*decode_error_frame(kernel_error_frame(CAN_ERR_BUSOFF)));
   t.update(*decode_error_frame(kernel_error_frame(CAN_ERR_RESTARTED)));
-  EXPECT_EQ(t.state(), CanErrorState::error_active);
-  EXPECT_EQ(t.take_worst_state(), CanErrorState::bus_off) << "bus-off between two reports";
-  EXPECT_EQ(t.take_worst_state(), CanErrorState::error_active);
+  EXPECT_EQ(t.state(), CanErrorState::kErrorActive);
+  EXPECT_EQ(t.take_worst_state(), CanErrorState::kBusOff) << "bus-off between two reports";
+  EXPECT_EQ(t.take_worst_state(), CanErrorState::kErrorActive);
   t.update(*decode_error_frame(kernel_error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_RX_PASSIVE)));
-  EXPECT_EQ(t.take_worst_state(), CanErrorState::error_passive);
-  EXPECT_EQ(t.take_worst_state(), CanErrorState::error_passive) << "still passive";
+  EXPECT_EQ(t.take_worst_state(), CanErrorState::kErrorPassive);
+  EXPECT_EQ(t.take_worst_state(), CanErrorState::kErrorPassive) << "still passive";
 }
 
 TEST(CanErrorState, ValuesAreTheDbcs) {
   // VAL_ 401 CanErrorState 0 "ERROR_ACTIVE" 1 "ERROR_WARNING" 2 "ERROR_PASSIVE" 3 "BUS_OFF"
-  EXPECT_EQ(static_cast<int>(CanErrorState::error_active), 0);
-  EXPECT_EQ(static_cast<int>(CanErrorState::error_warning), 1);
-  EXPECT_EQ(static_cast<int>(CanErrorState::error_passive), 2);
-  EXPECT_EQ(static_cast<int>(CanErrorState::bus_off), 3);
-  EXPECT_EQ(to_string(CanErrorState::error_active), "ERROR_ACTIVE");
-  EXPECT_EQ(to_string(CanErrorState::error_warning), "ERROR_WARNING");
-  EXPECT_EQ(to_string(CanErrorState::error_passive), "ERROR_PASSIVE");
-  EXPECT_EQ(to_string(CanErrorState::bus_off), "BUS_OFF");
-  EXPECT_EQ(fmt::format("{}", CanErrorState::bus_off), "BUS_OFF");
+  EXPECT_EQ(static_cast<int>(CanErrorState::kErrorActive), 0);
+  EXPECT_EQ(static_cast<int>(CanErrorState::kErrorWarning), 1);
+  EXPECT_EQ(static_cast<int>(CanErrorState::kErrorPassive), 2);
+  EXPECT_EQ(static_cast<int>(CanErrorState::kBusOff), 3);
+  EXPECT_EQ(to_string(CanErrorState::kErrorActive), "ERROR_ACTIVE");
+  EXPECT_EQ(to_string(CanErrorState::kErrorWarning), "ERROR_WARNING");
+  EXPECT_EQ(to_string(CanErrorState::kErrorPassive), "ERROR_PASSIVE");
+  EXPECT_EQ(to_string(CanErrorState::kBusOff), "BUS_OFF");
+  EXPECT_EQ(fmt::format("{}", CanErrorState::kBusOff), "BUS_OFF");
 }
 
 TEST(CanErrorFormat, OneReadableLine) {

@@ -13,9 +13,9 @@ TEST(CanSocketHost, RejectsBadInterfaceNames) {
   for (const std::string_view name :
        {std::string_view{}, std::string_view{"sixteen_chars_xx"}, std::string_view{"a\0b", 3}}) {
     CanSocket s = CanSocket::open(name, {}, ec);
-    EXPECT_EQ(ec, CanErrc::invalid_interface_name) << "name of " << name.size() << " chars";
+    EXPECT_EQ(ec, CanErrc::kInvalidInterfaceName) << "name of " << name.size() << " chars";
     EXPECT_FALSE(s.is_open());
-    EXPECT_EQ(s.link_state(), LinkState::closed);
+    EXPECT_EQ(s.link_state(), LinkState::kClosed);
   }
 }
 
@@ -34,23 +34,23 @@ TEST(CanSocketHost, ClosedSocketRefusesWithNotOpen) {
   CanSocket s;
   std::error_code ec;
   protocol::CanFrame f;
-  EXPECT_EQ(s.send(f, ec), SendResult::failed);
-  EXPECT_EQ(ec, CanErrc::not_open);
+  EXPECT_EQ(s.send(f, ec), SendResult::kFailed);
+  EXPECT_EQ(ec, CanErrc::kNotOpen);
   RxMetadata meta;
   EXPECT_FALSE(s.receive(f, meta, ec));
-  EXPECT_EQ(ec, CanErrc::not_open);
-  EXPECT_EQ(s.refresh_link(), CanErrc::not_open);
+  EXPECT_EQ(ec, CanErrc::kNotOpen);
+  EXPECT_EQ(s.refresh_link(), CanErrc::kNotOpen);
   EXPECT_FALSE(s.on_link_event(LinkEvent{}));
   EXPECT_FALSE(s.take_tx_overflow());
   EXPECT_EQ(s.counters().tx_frames, 0u);
 }
 
 TEST(CanSocketHost, NamesOfStatesAndErrors) {
-  EXPECT_EQ(to_string(LinkState::absent), "absent");
-  EXPECT_EQ(to_string(LinkState::up), "up");
-  EXPECT_EQ(to_string(SendResult::queue_full), "queue-full");
-  EXPECT_EQ(std::error_code(CanErrc::fd_not_enabled).category().name(), std::string("agw.can"));
-  EXPECT_NE(std::error_code(CanErrc::invalid_id).message().find("11 bits"), std::string::npos);
+  EXPECT_EQ(to_string(LinkState::kAbsent), "absent");
+  EXPECT_EQ(to_string(LinkState::kUp), "up");
+  EXPECT_EQ(to_string(SendResult::kQueueFull), "queue-full");
+  EXPECT_EQ(std::error_code(CanErrc::kFdNotEnabled).category().name(), std::string("agw.can"));
+  EXPECT_NE(std::error_code(CanErrc::kInvalidId).message().find("11 bits"), std::string::npos);
 }
 
 TEST(QueryLinkHost, ReadsLoopbackAndReportsMissingInterfaces) {
@@ -62,8 +62,8 @@ TEST(QueryLinkHost, ReadsLoopbackAndReportsMissingInterfaces) {
   EXPECT_FALSE(lo.removed);
   LinkEvent none;
   EXPECT_EQ(query_link("agwnone0", none), std::errc::no_such_device);
-  EXPECT_EQ(query_link("", none), CanErrc::invalid_interface_name);
-  EXPECT_EQ(query_link("sixteen_chars_xx", none), CanErrc::invalid_interface_name);
+  EXPECT_EQ(query_link("", none), CanErrc::kInvalidInterfaceName);
+  EXPECT_EQ(query_link("sixteen_chars_xx", none), CanErrc::kInvalidInterfaceName);
 }
 
 TEST(InterfaceMonitorHost, OpensWithoutPrivilegeAndDrainsNothing) {
@@ -77,7 +77,7 @@ TEST(InterfaceMonitorHost, OpensWithoutPrivilegeAndDrainsNothing) {
   InterfaceMonitor moved = std::move(m);
   EXPECT_FALSE(m.is_open());
   EXPECT_TRUE(moved.is_open());
-  EXPECT_EQ(m.drain(count), CanErrc::not_open);
+  EXPECT_EQ(m.drain(count), CanErrc::kNotOpen);
 }
 
 }  // namespace

@@ -169,7 +169,7 @@ TEST(CanSocketVcan, SendAndReceiveWithKernelTimestamps) {
   REQUIRE_VCAN(vc);
   CanSocket gw = open_or_fail(vc.name());
   CanProbe probe = probe_or_fail(vc.name());
-  ASSERT_EQ(gw.link_state(), LinkState::up);
+  ASSERT_EQ(gw.link_state(), LinkState::kUp);
   EXPECT_EQ(gw.ifindex(), static_cast<int>(if_nametoindex(vc.name().c_str())));
 
   protocol::CanFrame rtr = data_frame(0x321, {});
@@ -180,7 +180,7 @@ TEST(CanSocketVcan, SendAndReceiveWithKernelTimestamps) {
                                                   data_frame(0x000, {})};
   for (const auto& f : frames) {
     const auto before = std::chrono::system_clock::now();
-    ASSERT_EQ(gw.send(f), SendResult::sent);
+    ASSERT_EQ(gw.send(f), SendResult::kSent);
     protocol::CanFrame got;
     KernelTime t;
     std::error_code ec;
@@ -227,13 +227,13 @@ TEST(CanSocketVcan, CanFdFramesOnlyWhereEnabled) {
     fd.data[i] = static_cast<std::uint8_t>(0xC0 + i);
 
   std::error_code ec;
-  EXPECT_EQ(classic.send(fd, ec), SendResult::invalid_frame);
-  EXPECT_EQ(ec, CanErrc::fd_not_enabled);
+  EXPECT_EQ(classic.send(fd, ec), SendResult::kInvalidFrame);
+  EXPECT_EQ(ec, CanErrc::kFdNotEnabled);
   EXPECT_EQ(classic.counters().tx_invalid, 1u);
 
-  ASSERT_EQ(gw.send(fd), SendResult::sent);
+  ASSERT_EQ(gw.send(fd), SendResult::kSent);
   const protocol::CanFrame sentinel = data_frame(0x7A1, {1});
-  ASSERT_EQ(gw.send(sentinel), SendResult::sent);
+  ASSERT_EQ(gw.send(sentinel), SendResult::kSent);
   protocol::CanFrame got;
   KernelTime t;
   ASSERT_TRUE(fd_probe.receive(got, t, 1s, ec)) << ec.message();
@@ -304,11 +304,11 @@ TEST(CanSocketVcan, ErrorFramesDriveTheErrorState) {
   prot.protocol = CAN_ERR_PROT_STUFF;
   prot.tx_errors = 100;
   const Step steps[] = {
-      {ctrl(CAN_ERR_CRTL_TX_WARNING), CanErrorState::error_warning},
-      {prot, CanErrorState::error_warning},
-      {ctrl(CAN_ERR_CRTL_TX_PASSIVE), CanErrorState::error_passive},
-      {busoff, CanErrorState::bus_off},
-      {restarted, CanErrorState::error_active},
+      {ctrl(CAN_ERR_CRTL_TX_WARNING), CanErrorState::kErrorWarning},
+      {prot, CanErrorState::kErrorWarning},
+      {ctrl(CAN_ERR_CRTL_TX_PASSIVE), CanErrorState::kErrorPassive},
+      {busoff, CanErrorState::kBusOff},
+      {restarted, CanErrorState::kErrorActive},
   };
   for (const Step& s : steps) {
     ASSERT_FALSE(probe.send(encode_error_frame(s.e)));
@@ -331,7 +331,7 @@ TEST(CanSocketVcan, ErrorFramesDriveTheErrorState) {
   EXPECT_EQ(c.errors.restarted, 1u);
   EXPECT_EQ(c.errors.protocol, 1u);
   EXPECT_EQ(c.errors.state_changes, 4u);
-  EXPECT_EQ(gw.error_tracker().take_worst_state(), CanErrorState::bus_off);
+  EXPECT_EQ(gw.error_tracker().take_worst_state(), CanErrorState::kBusOff);
 
   // error_mask = 0: none of them, only the data sentinel.
   ASSERT_FALSE(probe.send(data_frame(0x100, {9})));
@@ -395,10 +395,10 @@ TEST(CanSocketVcan, FullQueueIsCountedDroppedAndFlaggedOnce) {
   for (std::uint32_t i = 0; i < 200; ++i) {
     std::error_code ec;
     switch (gw.send(counter_frame(0x190, i), ec)) {
-      case SendResult::sent:
+      case SendResult::kSent:
         ++sent;
         break;
-      case SendResult::queue_full:
+      case SendResult::kQueueFull:
         ++full;
         last_ec = ec;
         break;
@@ -426,7 +426,7 @@ TEST(CanSocketVcan, FullQueueIsCountedDroppedAndFlaggedOnce) {
   std::error_code ec2;
   for (std::uint32_t i = 0; i < 200; ++i) {
     std::error_code ec;
-    if (gw2.send(counter_frame(0x191, i), ec) == SendResult::queue_full) {
+    if (gw2.send(counter_frame(0x191, i), ec) == SendResult::kQueueFull) {
       ++full2;
       ec2 = ec;
     }
@@ -439,8 +439,8 @@ TEST(CanSocketVcan, FullQueueIsCountedDroppedAndFlaggedOnce) {
   ASSERT_EQ(sh("tc qdisc del dev " + vc.name() + " root"), 0);
   std::this_thread::sleep_for(50ms);
   CanSocket gw3 = open_or_fail(vc.name());
-  EXPECT_EQ(gw3.send(counter_frame(0x192, 0)), SendResult::sent);
-  EXPECT_EQ(gw.link_state(), LinkState::up);
+  EXPECT_EQ(gw3.send(counter_frame(0x192, 0)), SendResult::kSent);
+  EXPECT_EQ(gw.link_state(), LinkState::kUp);
 }
 
 TEST(CanSocketVcan, FullQueueDoesNotSpinTheLoop) {
@@ -459,7 +459,7 @@ TEST(CanSocketVcan, FullQueueDoesNotSpinTheLoop) {
       1ms,
       [&](std::uint64_t) {
         for (int i = 0; i < 10; ++i)
-          full += gw.send(counter_frame(0x190, 0)) == SendResult::queue_full;
+          full += gw.send(counter_frame(0x190, 0)) == SendResult::kQueueFull;
         if (++ticks == 100) loop.stop();
       },
       ec);
@@ -557,7 +557,7 @@ class LinkRig {
     note_state();
   }
   void note_state() {
-    if (transitions_.empty() ? gw_.link_state() != LinkState::up
+    if (transitions_.empty() ? gw_.link_state() != LinkState::kUp
                              : transitions_.back() != gw_.link_state()) {
       transitions_.push_back(gw_.link_state());
     }
@@ -581,8 +581,8 @@ class LinkRig {
   void on_tick() {
     ++tick_count_;
     const SendResult r = gw_.send(counter_frame(0x190, next_++));
-    if (r == SendResult::sent) ++sent_ok_;
-    if (r == SendResult::link_down) ++sent_down_;
+    if (r == SendResult::kSent) ++sent_ok_;
+    if (r == SendResult::kLinkDown) ++sent_down_;
     note_state();
     if (script_) script_(tick_count_);
   }
@@ -602,7 +602,7 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
       down_at = tick;
     }
     if (down_at != 0 && rig.restored_ == SteadyClock::time_point{}) {
-      if (rig.gw_.link_state() == LinkState::down) ++down_ticks_seen;
+      if (rig.gw_.link_state() == LinkState::kDown) ++down_ticks_seen;
       if (down_ticks_seen == 20) {
         ASSERT_EQ(vc.run("set dev {} up"), 0);
         rig.restored_ = SteadyClock::now();
@@ -613,15 +613,15 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
   ASSERT_FALSE(rig.loop_.run());
   ASSERT_FALSE(rig.timed_out_) << "no resume within 60 s; " << rig.describe();
   const CanCounters& c = rig.gw_.counters();
-  EXPECT_EQ(rig.gw_.link_state(), LinkState::up);
+  EXPECT_EQ(rig.gw_.link_state(), LinkState::kUp);
   EXPECT_EQ(c.link_down, 1u);
   EXPECT_EQ(c.link_up, 1u);
   EXPECT_EQ(c.rebinds, 0u) << "down/up keeps the binding";
   EXPECT_EQ(rig.gw_.ifindex(), index_before);
   EXPECT_GE(c.tx_link_down, 19u) << "frames while down are dropped and counted";
   ASSERT_GE(rig.transitions_.size(), 2u);
-  EXPECT_EQ(rig.transitions_.front(), LinkState::down);
-  EXPECT_EQ(rig.transitions_.back(), LinkState::up);
+  EXPECT_EQ(rig.transitions_.front(), LinkState::kDown);
+  EXPECT_EQ(rig.transitions_.back(), LinkState::kUp);
   const double resume_ms = ms_since(rig.restored_, rig.first_after_);
   EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of `ip link set up`";
   std::printf(
@@ -645,7 +645,7 @@ TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
       deleted = true;
     }
     if (deleted && rig.restored_ == SteadyClock::time_point{}) {
-      if (rig.gw_.link_state() == LinkState::absent) ++absent_ticks;
+      if (rig.gw_.link_state() == LinkState::kAbsent) ++absent_ticks;
       if (absent_ticks == 20) {
         ASSERT_EQ(vc.run("add dev {} type vcan"), 0);
         ASSERT_EQ(vc.run("set dev {} up"), 0);
@@ -657,7 +657,7 @@ TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
   ASSERT_FALSE(rig.loop_.run());
   ASSERT_FALSE(rig.timed_out_) << "no resume within 60 s; " << rig.describe();
   const CanCounters& c = rig.gw_.counters();
-  EXPECT_EQ(rig.gw_.link_state(), LinkState::up);
+  EXPECT_EQ(rig.gw_.link_state(), LinkState::kUp);
   EXPECT_EQ(c.link_absent, 1u);
   EXPECT_EQ(c.rebinds, 1u);
   EXPECT_NE(rig.gw_.ifindex(), index_before) << "a new interface, a new index";
@@ -665,7 +665,7 @@ TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
   EXPECT_GE(c.tx_link_down, 19u);
   EXPECT_EQ(c.tx_errors, 0u);
   ASSERT_FALSE(rig.transitions_.empty());
-  EXPECT_EQ(rig.transitions_.back(), LinkState::up);
+  EXPECT_EQ(rig.transitions_.back(), LinkState::kUp);
   const double resume_ms = ms_since(rig.restored_, rig.first_after_);
   EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of the interface's return";
   std::printf(
@@ -688,7 +688,7 @@ TEST(CanSocketVcan, FiltersAndErrorMaskSurviveReAdd) {
   ASSERT_EQ(vc.run("add dev {} type vcan"), 0);
   ASSERT_EQ(vc.run("set dev {} up"), 0);
   ASSERT_FALSE(gw.refresh_link());
-  ASSERT_EQ(gw.link_state(), LinkState::up);
+  ASSERT_EQ(gw.link_state(), LinkState::kUp);
   EXPECT_EQ(gw.counters().rebinds, 1u);
   CanProbe probe = probe_or_fail(vc.name());
   CanErrorFrame passive;
@@ -709,7 +709,7 @@ TEST(CanSocketVcan, FiltersAndErrorMaskSurviveReAdd) {
   ASSERT_EQ(got.size(), 2u);
   EXPECT_EQ(got[0], data_frame(0x6F0, {2}));
   EXPECT_TRUE(got[1].error);
-  EXPECT_EQ(gw.error_state(), CanErrorState::bus_off);
+  EXPECT_EQ(gw.error_state(), CanErrorState::kBusOff);
 }
 
 TEST(CanSocketVcan, DownUpWithoutMonitorRecoversOnTheNextSend) {
@@ -718,15 +718,15 @@ TEST(CanSocketVcan, DownUpWithoutMonitorRecoversOnTheNextSend) {
   CanSocket gw = open_or_fail(vc.name());
   ASSERT_EQ(vc.run("set dev {} down"), 0);
   std::error_code ec;
-  EXPECT_EQ(gw.send(data_frame(0x190, {1}), ec), SendResult::link_down);
+  EXPECT_EQ(gw.send(data_frame(0x190, {1}), ec), SendResult::kLinkDown);
   EXPECT_EQ(ec, std::errc::network_down) << ec.message();
-  EXPECT_EQ(gw.link_state(), LinkState::down);
+  EXPECT_EQ(gw.link_state(), LinkState::kDown);
   ASSERT_EQ(vc.run("set dev {} up"), 0);
   // The pending ENETDOWN may cost one frame; the binding itself survived.
   SendResult r = gw.send(data_frame(0x190, {2}), ec);
-  if (r != SendResult::sent) r = gw.send(data_frame(0x190, {3}), ec);
-  EXPECT_EQ(r, SendResult::sent) << ec.message();
-  EXPECT_EQ(gw.link_state(), LinkState::up);
+  if (r != SendResult::kSent) r = gw.send(data_frame(0x190, {3}), ec);
+  EXPECT_EQ(r, SendResult::kSent) << ec.message();
+  EXPECT_EQ(gw.link_state(), LinkState::kUp);
   EXPECT_EQ(gw.counters().rebinds, 0u);
 }
 
@@ -741,8 +741,8 @@ TEST(CanSocketVcan, AbsentAtStartBindsWhenTheInterfaceAppears) {
   o.allow_absent = true;
   CanSocket gw = CanSocket::open(name, o, ec);
   ASSERT_FALSE(ec) << ec.message();
-  EXPECT_EQ(gw.link_state(), LinkState::absent);
-  EXPECT_EQ(gw.send(data_frame(0x190, {1}), ec), SendResult::link_down);
+  EXPECT_EQ(gw.link_state(), LinkState::kAbsent);
+  EXPECT_EQ(gw.send(data_frame(0x190, {1}), ec), SendResult::kLinkDown);
   EXPECT_EQ(gw.counters().tx_link_down, 1u);
 
   InterfaceMonitor monitor = InterfaceMonitor::open(ec);
@@ -750,15 +750,15 @@ TEST(CanSocketVcan, AbsentAtStartBindsWhenTheInterfaceAppears) {
   VcanInterface vc(name);
   REQUIRE_VCAN(vc);
   auto feed = [&](const LinkEvent& e) { gw.on_link_event(e); };
-  for (int i = 0; i < 1000 && gw.link_state() != LinkState::up; ++i) {
+  for (int i = 0; i < 1000 && gw.link_state() != LinkState::kUp; ++i) {
     ASSERT_FALSE(monitor.drain(feed));
     std::this_thread::sleep_for(1ms);
   }
-  ASSERT_EQ(gw.link_state(), LinkState::up);
+  ASSERT_EQ(gw.link_state(), LinkState::kUp);
   EXPECT_EQ(gw.counters().rebinds, 0u) << "the first bind is not a re-bind";
   EXPECT_GE(monitor.counters().link_events, 1u);
   CanProbe probe = probe_or_fail(name);
-  ASSERT_EQ(gw.send(data_frame(0x190, {2})), SendResult::sent);
+  ASSERT_EQ(gw.send(data_frame(0x190, {2})), SendResult::kSent);
   protocol::CanFrame got;
   KernelTime t;
   ASSERT_TRUE(probe.receive(got, t, 1s, ec)) << ec.message();
@@ -809,7 +809,7 @@ TEST(CanSocketVcan, SendAndReceiveDoNotAllocate) {
   RxMetadata meta;
   std::error_code ec;
   // Warm-up (first use of every path).
-  ASSERT_EQ(gw.send(counter_frame(0x190, 0)), SendResult::sent);
+  ASSERT_EQ(gw.send(counter_frame(0x190, 0)), SendResult::kSent);
   ASSERT_TRUE(probe.receive(got, t, 1s, ec));
   ASSERT_FALSE(probe.send(counter_frame(0x6F0, 0)));
   for (int i = 0; i < 1000 && !gw.receive(got, meta, ec); ++i)
@@ -818,7 +818,7 @@ TEST(CanSocketVcan, SendAndReceiveDoNotAllocate) {
   std::uint64_t sent = 0, probe_rx = 0, gw_rx = 0;
   const std::uint64_t before = agw::test::new_calls();
   for (std::uint32_t i = 1; i <= 1000; ++i) {
-    sent += gw.send(counter_frame(0x190, i)) == SendResult::sent;
+    sent += gw.send(counter_frame(0x190, i)) == SendResult::kSent;
     probe_rx += probe.receive(got, t, 1s, ec);
     (void)probe.send(counter_frame(0x6F0, i));
     for (int k = 0; k < 1000; ++k) {

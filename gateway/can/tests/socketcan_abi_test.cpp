@@ -94,26 +94,26 @@ TEST(SocketCanAbi, RejectsWhatTheWireCannotCarry) {
   canfd_frame k;
   std::error_code ec;
   EXPECT_EQ(to_kernel(classic(0x800, {}), k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::invalid_id) << "12-bit id as standard";
+  EXPECT_EQ(ec, CanErrc::kInvalidId) << "12-bit id as standard";
   EXPECT_EQ(to_kernel(classic(0x20000000, {}, true), k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::invalid_id) << "30-bit id as extended";
+  EXPECT_EQ(ec, CanErrc::kInvalidId) << "30-bit id as extended";
 
   protocol::CanFrame long_classic = classic(1, {});
   long_classic.len = 9;
   EXPECT_EQ(to_kernel(long_classic, k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::invalid_length);
+  EXPECT_EQ(ec, CanErrc::kInvalidLength);
 
   protocol::CanFrame fd = classic(1, {});
   fd.fd = true;
   for (const unsigned bad : {9u, 13u, 33u, 63u, 65u}) {
     fd.len = static_cast<std::uint8_t>(bad);
     EXPECT_EQ(to_kernel(fd, k, ec), 0u) << bad;
-    EXPECT_EQ(ec, CanErrc::invalid_length) << bad;
+    EXPECT_EQ(ec, CanErrc::kInvalidLength) << bad;
   }
   fd.len = 8;
   fd.remote = true;
   EXPECT_EQ(to_kernel(fd, k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::remote_fd_frame);
+  EXPECT_EQ(ec, CanErrc::kRemoteFdFrame);
   EXPECT_FALSE(ec.message().empty());
 }
 
@@ -121,12 +121,12 @@ TEST(SocketCanAbi, FromKernelChecksSizeAndLength) {
   protocol::CanFrame out;
   canfd_frame k{};
   k.can_id = 0x100;
-  EXPECT_EQ(from_kernel(&k, 8, out), CanErrc::unexpected_frame_size);
-  EXPECT_EQ(from_kernel(&k, CANFD_MTU - 1, out), CanErrc::unexpected_frame_size);
+  EXPECT_EQ(from_kernel(&k, 8, out), CanErrc::kUnexpectedFrameSize);
+  EXPECT_EQ(from_kernel(&k, CANFD_MTU - 1, out), CanErrc::kUnexpectedFrameSize);
   k.len = 9;
-  EXPECT_EQ(from_kernel(&k, CAN_MTU, out), CanErrc::invalid_length);
+  EXPECT_EQ(from_kernel(&k, CAN_MTU, out), CanErrc::kInvalidLength);
   k.len = 10;
-  EXPECT_EQ(from_kernel(&k, CANFD_MTU, out), CanErrc::invalid_length);
+  EXPECT_EQ(from_kernel(&k, CANFD_MTU, out), CanErrc::kInvalidLength);
   k.len = 12;
   EXPECT_FALSE(from_kernel(&k, CANFD_MTU, out));
   EXPECT_TRUE(out.fd);

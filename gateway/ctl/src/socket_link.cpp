@@ -58,7 +58,7 @@ std::expected<std::unique_ptr<SocketLink>, LinkFailure> SocketLink::open(
     const int bytes = options.receive_buffer;
     (void)::setsockopt(socket.fd(), SOL_SOCKET, SO_RCVBUFFORCE, &bytes, sizeof bytes);
   }
-  if (socket.link_state() == can::LinkState::down)
+  if (socket.link_state() == can::LinkState::kDown)
     return std::unexpected(LinkFailure{
         LinkFailure::Kind::kDown,
         fmt::format("CAN interface {} is down (ip link set {} up)", interface, interface)});
@@ -86,9 +86,9 @@ std::expected<void, LinkFailure> SocketLink::send(const protocol::CanFrame& fram
   for (int attempt = 0;; ++attempt) {
     std::error_code ec;
     switch (socket_.send(frame, ec)) {
-      case can::SendResult::sent:
+      case can::SendResult::kSent:
         return {};
-      case can::SendResult::queue_full:
+      case can::SendResult::kQueueFull:
         if (attempt < 100) {
           std::this_thread::sleep_for(std::chrono::milliseconds(1));
           continue;
@@ -96,11 +96,11 @@ std::expected<void, LinkFailure> SocketLink::send(const protocol::CanFrame& fram
         return std::unexpected(LinkFailure{
             LinkFailure::Kind::kIo,
             fmt::format("CAN interface {}: transmit queue full for 100 ms", socket_.interface())});
-      case can::SendResult::link_down:
+      case can::SendResult::kLinkDown:
         return std::unexpected(
             failure(ec ? ec : std::error_code(ENETDOWN, std::system_category())));
-      case can::SendResult::invalid_frame:
-      case can::SendResult::failed:
+      case can::SendResult::kInvalidFrame:
+      case can::SendResult::kFailed:
         return std::unexpected(failure(ec));
     }
   }

@@ -117,7 +117,7 @@ TEST(CyclicFrames, DiagnosticsDecodeToTheValuesWritten) {
   v.health = h::kRadiusOutOfRange | h::kHallMismatch | h::kSignalStuck;
   v.sensor_stale = true;
   v.tx_overflow = true;
-  v.can_state = can::CanErrorState::error_passive;
+  v.can_state = can::CanErrorState::kErrorPassive;
   v.radius_percent = 97.35;
   v.offset_drift_sin_mv = -12.3;
   v.offset_drift_cos_mv = 4.5;

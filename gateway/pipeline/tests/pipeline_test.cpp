@@ -252,10 +252,10 @@ TEST(Pipeline, TxOverflowAndCanStateComeFromTheTransmitter) {
   test::ScriptedSource source;
   Rig rig(source);
   rig.run(0, 50);
-  rig.tx.result = can::SendResult::queue_full;  // 20 ms of a full TX queue
+  rig.tx.result = can::SendResult::kQueueFull;  // 20 ms of a full TX queue
   rig.run(50, 20);
-  rig.tx.result = can::SendResult::sent;
-  rig.tx.state = can::CanErrorState::bus_off;
+  rig.tx.result = can::SendResult::kSent;
+  rig.tx.state = can::CanErrorState::kBusOff;
   rig.run(70, 100);
   const auto& dc = rig.frames.diagnostics_codec();
   const auto diag = rig.tx.with_id(0x191);

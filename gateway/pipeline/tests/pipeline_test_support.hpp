@@ -63,17 +63,17 @@ class RecordingTransmitter final : public CanTransmitter {
  public:
   RecordingTransmitter() { frames.reserve(1 << 16); }
   std::vector<protocol::CanFrame> frames;  ///< frames accepted (result == sent)
-  can::SendResult result = can::SendResult::sent;
+  can::SendResult result = can::SendResult::kSent;
   bool overflow = false;
-  can::CanErrorState state = can::CanErrorState::error_active;
+  can::CanErrorState state = can::CanErrorState::kErrorActive;
   std::size_t refused = 0;
   bool record = true;  ///< false: count only (allocation test)
   std::size_t count = 0;
 
   can::SendResult send(const protocol::CanFrame& f) noexcept override {
-    if (result != can::SendResult::sent) {
+    if (result != can::SendResult::kSent) {
       ++refused;
-      if (result == can::SendResult::queue_full) overflow = true;
+      if (result == can::SendResult::kQueueFull) overflow = true;
       return result;
     }
     ++count;

@@ -45,14 +45,14 @@ TEST(ResponseQueue, RefusedResponsesAreRetriedInOrder) {
   test::RecordingTransmitter tx;
   ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
-  tx.result = can::SendResult::queue_full;
+  tx.result = can::SendResult::kQueueFull;
   q.send(read_parameter_ack(1));
-  tx.result = can::SendResult::link_down;
+  tx.result = can::SendResult::kLinkDown;
   q.send(read_parameter_ack(2));
   EXPECT_EQ(q.pending(), 2u);
   q.flush();  // still refused
   EXPECT_EQ(q.pending(), 2u);
-  tx.result = can::SendResult::sent;
+  tx.result = can::SendResult::kSent;
   q.send(read_parameter_ack(3));  // queues behind the waiting ones, order is kept
   EXPECT_TRUE(tx.frames.empty());
   q.flush();
@@ -69,12 +69,12 @@ TEST(ResponseQueue, OldResponsesExpireCounted) {
   test::RecordingTransmitter tx;
   ManualClock clock;
   ResponseQueue q(codec(), tx, clock, std::chrono::milliseconds(1000));
-  tx.result = can::SendResult::queue_full;
+  tx.result = can::SendResult::kQueueFull;
   q.send(read_parameter_ack(1));
   clock.advance(std::chrono::milliseconds(600));
   q.send(read_parameter_ack(2));
   clock.advance(std::chrono::milliseconds(600));  // the first is 1.2 s old, the second 0.6 s
-  tx.result = can::SendResult::sent;
+  tx.result = can::SendResult::kSent;
   q.flush();
   ASSERT_EQ(tx.frames.size(), 1u);
   EXPECT_EQ(tx.frames[0].data[3], 2);
@@ -85,12 +85,12 @@ TEST(ResponseQueue, FullQueueDropsTheOldestCounted) {
   test::RecordingTransmitter tx;
   ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
-  tx.result = can::SendResult::queue_full;
+  tx.result = can::SendResult::kQueueFull;
   for (unsigned i = 0; i < ResponseQueue::kCapacity + 3; ++i)
     q.send(read_parameter_ack(static_cast<std::uint8_t>(i)));
   EXPECT_EQ(q.pending(), ResponseQueue::kCapacity);
   EXPECT_EQ(q.counters().overflowed, 3u);
-  tx.result = can::SendResult::sent;
+  tx.result = can::SendResult::kSent;
   q.flush();
   ASSERT_EQ(tx.frames.size(), ResponseQueue::kCapacity);
   EXPECT_EQ(tx.frames.front().data[3], 3);
