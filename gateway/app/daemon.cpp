@@ -233,8 +233,8 @@ struct GatewayDaemon::Parts {
     protocol::CanFrame frame;
     can::RxMetadata meta;
     for (int i = 0; i < kMaxFramesPerWakeup; ++i) {
-      std::error_code ec;
-      if (socket.receive(frame, meta, ec)) {
+      const auto got = socket.receive(frame, meta);
+      if (got && *got) {
         if (frame.error) {
           if (const auto e = can::decode_error_frame(frame)) {
             if (error_frame_logs < kErrorFrameLogsPerSecond) {
@@ -251,7 +251,7 @@ struct GatewayDaemon::Parts {
           dispatch_frame(*commands, *machine, frame);
         continue;
       }
-      if (!ec) break;
+      if (got) break;  // nothing more to read (after a consumed error: read on)
     }
     note_link();
   }
@@ -511,19 +511,23 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   so.fd_frames = c.can_fd;
   so.send_buffer = c.send_buffer;
   so.allow_absent = true;
-  p->socket = can::CanSocket::open(c.interface, so, ec);
-  if (ec) {
-    if (ec == std::errc::address_family_not_supported)
+  auto socket = can::CanSocket::open(c.interface, so);
+  if (!socket) {
+    const std::error_code e = socket.error();
+    if (e == std::errc::address_family_not_supported)
       return std::unexpected(
           fmt::format("CAN {}: this kernel has no SocketCAN ({}); on such a "
                       "host run the gateway through scripts/vcan-run",
-                      c.interface, ec.message()));
-    return std::unexpected(fmt::format("CAN {}: {}", c.interface, ec.message()));
+                      c.interface, e.message()));
+    return std::unexpected(fmt::format("CAN {}: {}", c.interface, e.message()));
   }
-  p->monitor = can::InterfaceMonitor::open(ec);
-  if (ec)
+  p->socket = std::move(*socket);
+  if (auto monitor = can::InterfaceMonitor::open(); monitor) {
+    p->monitor = std::move(*monitor);
+  } else {
     log.warning("link monitor (rtnetlink): {}; checking the interface once a second instead",
-                ec.message());
+                monitor.error().message());
+  }
   p->tx = std::make_unique<SocketTransmitter>(p->socket);
 
   // ---- commands: engine, responses, worker, state machine

@@ -8,50 +8,52 @@
 
 namespace agw::gateway::can {
 
-CanProbe CanProbe::open(std::string_view interface, std::error_code& ec, bool fd_frames) {
+std::expected<CanProbe, std::error_code> CanProbe::open(std::string_view interface,
+                                                        bool fd_frames) {
   CanSocketOptions o;
   o.fd_frames = fd_frames;
-  return open(interface, o, ec);
+  return open(interface, o);
 }
 
-CanProbe CanProbe::open(std::string_view interface, CanSocketOptions options, std::error_code& ec) {
+std::expected<CanProbe, std::error_code> CanProbe::open(std::string_view interface,
+                                                        CanSocketOptions options) {
   options.timestamps = true;
+  auto socket = CanSocket::open(interface, options);
+  if (!socket) return std::unexpected(socket.error());
   CanProbe p;
-  p.socket_ = CanSocket::open(interface, options, ec);
+  p.socket_ = std::move(*socket);
   return p;
 }
 
-bool CanProbe::receive(protocol::CanFrame& frame, KernelTime& time,
-                       std::chrono::milliseconds timeout, std::error_code& ec) noexcept {
-  ec.clear();
+std::expected<bool, std::error_code> CanProbe::receive(protocol::CanFrame& frame, KernelTime& time,
+                                                       std::chrono::milliseconds timeout) noexcept {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     RxMetadata meta;
-    if (socket_.receive(frame, meta, ec)) {
-      if (!meta.has_time) {
-        ec = std::error_code(ENODATA, std::system_category());
-        return false;
-      }
+    const auto got = socket_.receive(frame, meta);
+    if (!got) return got;
+    if (*got) {
+      if (!meta.has_time) return std::unexpected(std::error_code(ENODATA, std::system_category()));
       time = meta.time;
       return true;
     }
-    if (ec) return false;
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return false;
     pollfd p{socket_.fd(), POLLIN, 0};
     const int r = ::poll(&p, 1, static_cast<int>(left.count()));
-    if (r < 0 && errno != EINTR) {
-      ec = std::error_code(errno, std::system_category());
-      return false;
-    }
+    if (r < 0 && errno != EINTR)
+      return std::unexpected(std::error_code(errno, std::system_category()));
   }
 }
 
 std::error_code CanProbe::send(const protocol::CanFrame& frame) noexcept {
   std::error_code ec;
   for (int attempt = 0; attempt < 1000; ++attempt) {
-    if (socket_.send(frame, ec) != SendResult::kQueueFull) return ec;
+    const auto sent = socket_.send(frame);
+    if (sent) return {};
+    ec = sent.error().code;
+    if (sent.error().result != SendResult::kQueueFull) return ec;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return ec;
@@ -61,11 +63,11 @@ std::size_t CanProbe::drain() noexcept {
   std::size_t n = 0;
   protocol::CanFrame f;
   RxMetadata meta;
-  std::error_code ec;
   for (;;) {
-    if (socket_.receive(f, meta, ec)) {
+    const auto got = socket_.receive(f, meta);
+    if (got && *got) {
       ++n;
-    } else if (!ec || !socket_.is_open()) {
+    } else if (got || !socket_.is_open()) {
       return n;
     }
   }

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <chrono>
+#include <expected>
 #include <string_view>
 #include <system_error>
 
@@ -19,15 +20,17 @@ class CanProbe {
   CanProbe() = default;
   /// Opens a socket on `interface` receiving everything (all data frames, all error classes,
   /// CAN FD if `fd_frames`), with timestamps.
-  static CanProbe open(std::string_view interface, std::error_code& ec, bool fd_frames = false);
+  [[nodiscard]] static std::expected<CanProbe, std::error_code> open(std::string_view interface,
+                                                                     bool fd_frames = false);
   /// Same with explicit options (timestamps are forced on).
-  static CanProbe open(std::string_view interface, CanSocketOptions options, std::error_code& ec);
+  [[nodiscard]] static std::expected<CanProbe, std::error_code> open(std::string_view interface,
+                                                                     CanSocketOptions options);
 
   /// Waits up to `timeout` for one frame. true: `frame`/`time` filled (time: kernel receive
-  /// timestamp, CLOCK_REALTIME; ENODATA in ec and false if the kernel gave none). false with !ec:
-  /// time-out. Link errors (ENETDOWN, ENODEV) are returned in ec.
-  bool receive(protocol::CanFrame& frame, KernelTime& time, std::chrono::milliseconds timeout,
-               std::error_code& ec) noexcept;
+  /// timestamp, CLOCK_REALTIME; the error ENODATA if the kernel gave none). false: time-out.
+  /// Link errors (ENETDOWN, ENODEV) are returned as errors.
+  std::expected<bool, std::error_code> receive(protocol::CanFrame& frame, KernelTime& time,
+                                               std::chrono::milliseconds timeout) noexcept;
   /// Sends (injects) a frame; waits up to 1 s while the queue is full.
   std::error_code send(const protocol::CanFrame& frame) noexcept;
   /// Discards every frame already queued; returns how many.

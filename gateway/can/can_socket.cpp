@@ -50,27 +50,18 @@ bool is_link_gone(int e) noexcept {
 
 }  // namespace
 
-CanSocket CanSocket::open(std::string_view interface, const CanSocketOptions& options,
-                          std::error_code& ec) {
-  ec.clear();
-  CanSocket s;
+std::expected<CanSocket, std::error_code> CanSocket::open(std::string_view interface,
+                                                          const CanSocketOptions& options) {
   if (interface.empty() || interface.size() >= IFNAMSIZ ||
       interface.find('\0') != std::string_view::npos) {
-    ec = CanErrc::kInvalidInterfaceName;
-    return s;
+    return std::unexpected(make_error_code(CanErrc::kInvalidInterfaceName));
   }
+  CanSocket s;
   std::copy(interface.begin(), interface.end(), s.name_.begin());
 
   s.fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (s.fd_ < 0) {
-    ec = last_errno();
-    return s;
-  }
-  const auto fail = [&](std::error_code e) {
-    ec = e;
-    s.close();
-    return std::move(s);
-  };
+  if (s.fd_ < 0) return std::unexpected(last_errno());
+  // On a failure below, s's destructor closes the socket.
 
   s.error_mask_ = options.error_mask & CAN_ERR_MASK;
   s.no_data_frames_ = options.no_data_frames;
@@ -81,37 +72,38 @@ CanSocket CanSocket::open(std::string_view interface, const CanSocketOptions& op
     for (const CanFilter& f : options.filters)
       s.filters_.push_back(to_kernel(f));
   }
-  if (auto e = s.apply_receive_filters(); e) return fail(e);
+  if (auto e = s.apply_receive_filters(); e) return std::unexpected(e);
   if (options.fd_frames) {
-    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, 1); e) return fail(e);
+    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, 1); e) return std::unexpected(e);
     s.fd_enabled_ = true;
   }
   if (!options.loopback) {
-    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_LOOPBACK, 0); e) return fail(e);
+    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_LOOPBACK, 0); e) return std::unexpected(e);
   }
   if (options.receive_own) {
-    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, 1); e) return fail(e);
+    if (auto e = set_option(s.fd_, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, 1); e)
+      return std::unexpected(e);
   }
   if (options.send_buffer > 0) {
     if (auto e = set_option(s.fd_, SOL_SOCKET, SO_SNDBUF, options.send_buffer); e) {
-      return fail(e);
+      return std::unexpected(e);
     }
   }
   if (options.receive_buffer > 0) {
     if (auto e = set_option(s.fd_, SOL_SOCKET, SO_RCVBUF, options.receive_buffer); e) {
-      return fail(e);
+      return std::unexpected(e);
     }
   }
-  if (auto e = set_option(s.fd_, SOL_SOCKET, SO_RXQ_OVFL, 1); e) return fail(e);
+  if (auto e = set_option(s.fd_, SOL_SOCKET, SO_RXQ_OVFL, 1); e) return std::unexpected(e);
   if (options.timestamps) {
-    if (auto e = set_option(s.fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1); e) return fail(e);
+    if (auto e = set_option(s.fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1); e) return std::unexpected(e);
     s.timestamps_ = true;
   }
 
   s.link_ = LinkState::kAbsent;
-  if (auto e = s.refresh_link(); e) return fail(e);
+  if (auto e = s.refresh_link(); e) return std::unexpected(e);
   if (s.link_ == LinkState::kAbsent && !options.allow_absent) {
-    return fail(errno_code(ENODEV));
+    return std::unexpected(errno_code(ENODEV));
   }
   s.counters_ = {};  // open() is not a transition
   return s;
@@ -197,16 +189,16 @@ std::error_code CanSocket::apply_receive_filters() noexcept {
 
 std::error_code CanSocket::refresh_link() noexcept {
   if (fd_ < 0) return CanErrc::kNotOpen;
-  LinkEvent link;
-  if (const auto e = query_link(interface(), link); e) {
-    if (e == std::errc::no_such_device) {
+  const auto link = query_link(interface());
+  if (!link) {
+    if (link.error() == std::errc::no_such_device) {
       set_link(LinkState::kAbsent);
       return {};
     }
-    return e;
+    return link.error();
   }
-  const int index = link.ifindex;
-  const bool up = link.up;
+  const int index = link->ifindex;
+  const bool up = link->up;
 
   // The kernel's binding is the truth: after a removal it is 0 even if the new interface got
   // the old index back.
@@ -252,35 +244,29 @@ bool CanSocket::on_link_event(const LinkEvent& event) noexcept {
   return link_ != before;
 }
 
-SendResult CanSocket::send(const protocol::CanFrame& frame, std::error_code& ec) noexcept {
-  ec.clear();
-  if (fd_ < 0) {
-    ec = CanErrc::kNotOpen;
-    return SendResult::kFailed;
-  }
+std::expected<void, SendError> CanSocket::send(const protocol::CanFrame& frame) noexcept {
+  if (fd_ < 0) return std::unexpected(SendError{SendResult::kFailed, CanErrc::kNotOpen});
   if (frame.fd && !fd_enabled_) {
     ++counters_.tx_invalid;
-    ec = CanErrc::kFdNotEnabled;
-    return SendResult::kInvalidFrame;
+    return std::unexpected(SendError{SendResult::kInvalidFrame, CanErrc::kFdNotEnabled});
   }
-  canfd_frame k;
-  const std::size_t size = to_kernel(frame, k, ec);
-  if (ec) {
+  const auto k = to_kernel(frame);
+  if (!k) {
     ++counters_.tx_invalid;
-    return SendResult::kInvalidFrame;
+    return std::unexpected(SendError{SendResult::kInvalidFrame, k.error()});
   }
   if (link_ == LinkState::kAbsent) {  // unbound: the kernel would say ENXIO
     ++counters_.tx_link_down;
-    ec = errno_code(ENODEV);
-    return SendResult::kLinkDown;
+    return std::unexpected(SendError{SendResult::kLinkDown, errno_code(ENODEV)});
   }
   ++counters_.tx_calls;
-  const ssize_t n = ::send(fd_, &k, size, MSG_DONTWAIT | MSG_NOSIGNAL);
+  const std::size_t size = wire_size(frame);
+  const ssize_t n = ::send(fd_, &*k, size, MSG_DONTWAIT | MSG_NOSIGNAL);
   if (n == static_cast<ssize_t>(size)) {
     note_sent();
-    return SendResult::kSent;
+    return {};
   }
-  return note_send_error(n < 0 ? errno : EMSGSIZE, ec);
+  return std::unexpected(note_send_error(n < 0 ? errno : EMSGSIZE));
 }
 
 void CanSocket::note_sent() noexcept {
@@ -288,25 +274,25 @@ void CanSocket::note_sent() noexcept {
   if (link_ == LinkState::kDown) set_link(LinkState::kUp);  // it evidently is up
 }
 
-SendResult CanSocket::note_send_error(int e, std::error_code& ec) noexcept {
-  ec = errno_code(e);
+SendError CanSocket::note_send_error(int e) noexcept {
+  const std::error_code code = errno_code(e);
   if (e == ENOBUFS || e == EAGAIN || e == EWOULDBLOCK) {
     ++counters_.tx_overflow;
     tx_overflow_flag_ = true;
-    return SendResult::kQueueFull;
+    return {SendResult::kQueueFull, code};
   }
   if (e == ENETDOWN) {
     ++counters_.tx_link_down;
     set_link(LinkState::kDown);
-    return SendResult::kLinkDown;
+    return {SendResult::kLinkDown, code};
   }
   if (is_link_gone(e)) {
     ++counters_.tx_link_down;
     set_link(LinkState::kAbsent);
-    return SendResult::kLinkDown;
+    return {SendResult::kLinkDown, code};
   }
   ++counters_.tx_errors;
-  return SendResult::kFailed;
+  return {SendResult::kFailed, code};
 }
 
 void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
@@ -319,20 +305,20 @@ void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
     std::array<mmsghdr, kMaxBatch> msgs;
     bool plain = m == 1 || fd_ < 0 || link_ == LinkState::kAbsent;
     for (std::size_t j = 0; j < m && !plain; ++j) {
-      std::error_code ec;
       const protocol::CanFrame& f = frames[i + j];
-      const std::size_t size = (f.fd && !fd_enabled_) ? 0 : to_kernel(f, k[j], ec);
-      if (size == 0 || ec) {
+      const auto kernel = to_kernel(f);
+      if ((f.fd && !fd_enabled_) || !kernel) {
         plain = true;  // send() names the problem and counts it
         break;
       }
-      iov[j] = iovec{&k[j], size};
+      k[j] = *kernel;
+      iov[j] = iovec{&k[j], wire_size(f)};
       msgs[j] = mmsghdr{};
       msgs[j].msg_hdr.msg_iov = &iov[j];
       msgs[j].msg_hdr.msg_iovlen = 1;
     }
     if (plain) {
-      results[i] = send(frames[i]);
+      results[i] = send_result(send(frames[i]));
       ++i;
       continue;
     }
@@ -342,8 +328,7 @@ void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
         ::sendmmsg(fd_, msgs.data(), static_cast<unsigned>(m), MSG_DONTWAIT | MSG_NOSIGNAL);
     std::size_t sent = 0;
     if (n < 0) {
-      std::error_code ec;
-      results[i] = note_send_error(errno, ec);
+      results[i] = note_send_error(errno).result;
       sent = 1;  // the first frame got its answer; the rest are tried one by one below
     } else {
       sent = static_cast<std::size_t>(n);
@@ -353,17 +338,12 @@ void CanSocket::send_batch(std::span<const protocol::CanFrame> frames,
       }
       // A short count: frame i + n failed; its error comes with its own send() below.
       if (sent < m) {
-        results[i + sent] = send(frames[i + sent]);
+        results[i + sent] = send_result(send(frames[i + sent]));
         ++sent;
       }
     }
     i += sent;
   }
-}
-
-SendResult CanSocket::send(const protocol::CanFrame& frame) noexcept {
-  std::error_code ec;
-  return send(frame, ec);
 }
 
 void CanSocket::note_drops(std::uint32_t kernel_count) noexcept {
@@ -372,12 +352,9 @@ void CanSocket::note_drops(std::uint32_t kernel_count) noexcept {
   last_kernel_drops_ = kernel_count;
 }
 
-bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_code& ec) noexcept {
-  ec.clear();
-  if (fd_ < 0) {
-    ec = CanErrc::kNotOpen;
-    return false;
-  }
+std::expected<bool, std::error_code> CanSocket::receive(protocol::CanFrame& frame,
+                                                        RxMetadata& meta) noexcept {
+  if (fd_ < 0) return std::unexpected(make_error_code(CanErrc::kNotOpen));
   canfd_frame k;
   iovec iov{&k, sizeof k};
   msghdr msg{};
@@ -390,7 +367,6 @@ bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_
   if (n < 0) {
     const int e = errno;
     if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return false;
-    ec = errno_code(e);
     if (e == ENETDOWN) {
       set_link(LinkState::kDown);
     } else if (is_link_gone(e)) {
@@ -398,20 +374,20 @@ bool CanSocket::receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_
     } else {
       ++counters_.rx_errors;
     }
-    return false;
+    return std::unexpected(errno_code(e));
   }
-  parse_control(msg, meta);
+  meta = parse_control(msg);
   if (meta.has_drops) note_drops(meta.drops);
   if ((msg.msg_flags & MSG_TRUNC) != 0) {
     ++counters_.rx_invalid;
-    ec = CanErrc::kUnexpectedFrameSize;
-    return false;
+    return std::unexpected(make_error_code(CanErrc::kUnexpectedFrameSize));
   }
-  if (const auto e = from_kernel(&k, static_cast<std::size_t>(n), frame); e) {
+  const auto parsed = from_kernel(&k, static_cast<std::size_t>(n));
+  if (!parsed) {
     ++counters_.rx_invalid;
-    ec = e;
-    return false;
+    return std::unexpected(parsed.error());
   }
+  frame = *parsed;
   if (timestamps_ && !meta.has_time) ++counters_.rx_no_timestamp;
   if (frame.error) {
     ++counters_.rx_error_frames;

@@ -12,7 +12,8 @@
 //    cyclic, and the next cycle carries fresher data; POLLOUT is no cure for ENOBUFS (the
 //    socket stays writable while the qdisc is full, so waiting for it would spin).
 //  - receive() returns one frame per call (error frames too, with frame.error set, after
-//    updating error_state()); call it until it returns false on every EPOLLIN/EPOLLERR.
+//    updating error_state()); call it until it returns false (no error) on every
+//    EPOLLIN/EPOLLERR.
 //  - Link loss is a state, not a failure: ENETDOWN → down (still bound: the kernel resumes
 //    delivery by itself when the interface comes up); ENODEV/ENXIO → absent (the kernel unbound
 //    the socket). refresh_link() re-reads the interface (index, IFF_UP) and re-binds to a new
@@ -26,6 +27,7 @@
 
 #include <array>
 #include <cstdint>
+#include <expected>
 #include <span>
 #include <string_view>
 #include <system_error>
@@ -94,8 +96,8 @@ class CanSocket {
   /// See the file comment. Errors: CanErrc::kInvalidInterfaceName, errno from socket /
   /// setsockopt / bind (EAFNOSUPPORT: no CAN in the kernel; ENODEV: no such CAN interface, or
   /// not a CAN interface; ENOPROTOOPT: CAN FD unsupported).
-  static CanSocket open(std::string_view interface, const CanSocketOptions& options,
-                        std::error_code& ec);
+  [[nodiscard]] static std::expected<CanSocket, std::error_code> open(
+      std::string_view interface, const CanSocketOptions& options);
   ~CanSocket();
   CanSocket(CanSocket&& other) noexcept;
   CanSocket& operator=(CanSocket&& other) noexcept;
@@ -118,20 +120,21 @@ class CanSocket {
   /// True if a frame was dropped for a full queue since the last call (Diagnostics.TxOverflow).
   [[nodiscard]] bool take_tx_overflow() noexcept;
 
-  /// Sends one frame without blocking; `ec` tells the errno behind a non-`sent` result.
-  SendResult send(const protocol::CanFrame& frame, std::error_code& ec) noexcept;
-  SendResult send(const protocol::CanFrame& frame) noexcept;
+  /// Sends one frame without blocking. The error says which SendResult and the errno (or
+  /// CanErrc) behind it.
+  std::expected<void, SendError> send(const protocol::CanFrame& frame) noexcept;
   /// Sends `frames` in order with one sendmmsg per up to kMaxBatch frames; results[i] (size ≥
-  /// frames.size()) is what send(frames[i]) would have returned, and the counters are the
-  /// same. Frames after a refused one are still tried (one by one).
+  /// frames.size()) is send_result() of what send(frames[i]) would have returned, and the
+  /// counters are the same. Frames after a refused one are still tried (one by one).
   void send_batch(std::span<const protocol::CanFrame> frames,
                   std::span<SendResult> results) noexcept;
   static constexpr std::size_t kMaxBatch = 8;
 
-  /// Reads one frame. true: `frame` and `meta` are filled. false with !ec: nothing more to read.
-  /// false with ec: an error was consumed (ENETDOWN, ENODEV: link state updated; invalid frame
+  /// Reads one frame into the caller's `frame` and `meta`. true: both are filled. false: nothing
+  /// more to read. An error: one was consumed (ENETDOWN, ENODEV: link state updated; invalid frame
   /// discarded; …) — call again, more frames may follow.
-  bool receive(protocol::CanFrame& frame, RxMetadata& meta, std::error_code& ec) noexcept;
+  std::expected<bool, std::error_code> receive(protocol::CanFrame& frame,
+                                               RxMetadata& meta) noexcept;
 
   /// Re-reads the interface by name: absent → LinkState::kAbsent; present with a different index
   /// than the socket is bound to → bind (counted in rebinds); then up/down from IFF_UP.
@@ -145,7 +148,7 @@ class CanSocket {
   std::error_code apply_receive_filters() noexcept;
   void set_link(LinkState s) noexcept;
   void note_sent() noexcept;
-  SendResult note_send_error(int e, std::error_code& ec) noexcept;
+  SendError note_send_error(int e) noexcept;
   void note_drops(std::uint32_t kernel_count) noexcept;
   void close() noexcept;
 

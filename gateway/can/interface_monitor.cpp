@@ -43,10 +43,13 @@ bool parse_link(const nlmsghdr* h, LinkEvent& ev) noexcept {
 
 }  // namespace
 
-std::error_code query_link(std::string_view name, LinkEvent& out) noexcept {
-  if (name.empty() || name.size() >= IFNAMSIZ) return CanErrc::kInvalidInterfaceName;
+std::expected<LinkEvent, std::error_code> query_link(std::string_view name) noexcept {
+  if (name.empty() || name.size() >= IFNAMSIZ) {
+    return std::unexpected(make_error_code(CanErrc::kInvalidInterfaceName));
+  }
   const int fd = ::socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE);
-  if (fd < 0) return last_errno();
+  if (fd < 0) return std::unexpected(last_errno());
+  LinkEvent out;
   const timeval limit{1, 0};  // never hang the loop on a kernel that does not answer
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &limit, sizeof limit);
   struct Request {
@@ -90,24 +93,19 @@ std::error_code query_link(std::string_view name, LinkEvent& out) noexcept {
     }
   }
   ::close(fd);
-  return result;
+  if (result) return std::unexpected(result);
+  return out;
 }
 
-InterfaceMonitor InterfaceMonitor::open(std::error_code& ec) {
-  ec.clear();
+std::expected<InterfaceMonitor, std::error_code> InterfaceMonitor::open() {
   InterfaceMonitor m;
   m.fd_ = ::socket(AF_NETLINK, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, NETLINK_ROUTE);
-  if (m.fd_ < 0) {
-    ec = last_errno();
-    return m;
-  }
+  if (m.fd_ < 0) return std::unexpected(last_errno());
   sockaddr_nl addr{};
   addr.nl_family = AF_NETLINK;
   addr.nl_groups = RTMGRP_LINK;
   if (::bind(m.fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
-    ec = last_errno();
-    ::close(m.fd_);
-    m.fd_ = -1;
+    return std::unexpected(last_errno());  // m's destructor closes the socket
   }
   return m;
 }

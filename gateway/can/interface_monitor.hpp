@@ -15,6 +15,7 @@
 
 #include <array>
 #include <cstdint>
+#include <expected>
 #include <string_view>
 #include <system_error>
 
@@ -39,16 +40,17 @@ struct MonitorCounters {
 };
 
 /// Reads the current state of one interface by name (RTM_GETLINK on a private rtnetlink socket;
-/// fills ifindex, up, running, name). ENODEV if there is no such interface. Unlike the
+/// ifindex, up, running, name filled in). ENODEV if there is no such interface. Unlike the
 /// SIOCGIFINDEX/SIOCGIFFLAGS ioctls (and if_nametoindex), a missing name never makes a
 /// privileged caller's kernel try to load a module named after it (dev_load), which can block
 /// for a long time.
-std::error_code query_link(std::string_view name, LinkEvent& out) noexcept;
+[[nodiscard]] std::expected<LinkEvent, std::error_code> query_link(std::string_view name) noexcept;
 
 class InterfaceMonitor {
  public:
   InterfaceMonitor() = default;  ///< closed
-  static InterfaceMonitor open(std::error_code& ec);
+  /// Errors: errno of socket() / bind().
+  [[nodiscard]] static std::expected<InterfaceMonitor, std::error_code> open();
   ~InterfaceMonitor();
   InterfaceMonitor(InterfaceMonitor&& other) noexcept;
   InterfaceMonitor& operator=(InterfaceMonitor&& other) noexcept;

@@ -52,61 +52,56 @@ can_filter to_kernel(const CanFilter& f) noexcept {
   return k;
 }
 
-std::size_t to_kernel(const protocol::CanFrame& frame, canfd_frame& out,
-                      std::error_code& ec) noexcept {
-  ec.clear();
-  out = canfd_frame{};
+std::expected<canfd_frame, std::error_code> to_kernel(const protocol::CanFrame& frame) noexcept {
+  canfd_frame out{};
   canid_t id = 0;
   if (frame.error) {
     id = CAN_ERR_FLAG | (frame.id & CAN_ERR_MASK);
   } else if (frame.extended) {
     if (frame.id > CAN_EFF_MASK) {
-      ec = CanErrc::kInvalidId;
-      return 0;
+      return std::unexpected(make_error_code(CanErrc::kInvalidId));
     }
     id = frame.id | CAN_EFF_FLAG;
   } else {
     if (frame.id > CAN_SFF_MASK) {
-      ec = CanErrc::kInvalidId;
-      return 0;
+      return std::unexpected(make_error_code(CanErrc::kInvalidId));
     }
     id = frame.id;
   }
   if (frame.fd) {
     if (frame.remote) {
-      ec = CanErrc::kRemoteFdFrame;
-      return 0;
+      return std::unexpected(make_error_code(CanErrc::kRemoteFdFrame));
     }
     if (!protocol::is_valid_fd_length(frame.len)) {
-      ec = CanErrc::kInvalidLength;
-      return 0;
+      return std::unexpected(make_error_code(CanErrc::kInvalidLength));
     }
     out.can_id = id;
     out.len = frame.len;
     out.flags = frame.fd_flags & (CANFD_BRS | CANFD_ESI);
     std::copy_n(frame.data.begin(), frame.len, out.data);
-    return CANFD_MTU;
+    return out;
   }
   if (frame.len > CAN_MAX_DLEN) {
-    ec = CanErrc::kInvalidLength;
-    return 0;
+    return std::unexpected(make_error_code(CanErrc::kInvalidLength));
   }
   if (frame.remote) id |= CAN_RTR_FLAG;
   out.can_id = id;
   out.len = frame.len;  // can_frame::len (can_dlc) sits at the same offset
   if (!frame.remote) std::copy_n(frame.data.begin(), frame.len, out.data);
-  return CAN_MTU;
+  return out;
 }
 
-std::error_code from_kernel(const void* data, std::size_t nbytes,
-                            protocol::CanFrame& out) noexcept {
-  if (nbytes != CAN_MTU && nbytes != CANFD_MTU) return CanErrc::kUnexpectedFrameSize;
+std::expected<protocol::CanFrame, std::error_code> from_kernel(const void* data,
+                                                               std::size_t nbytes) noexcept {
+  if (nbytes != CAN_MTU && nbytes != CANFD_MTU) {
+    return std::unexpected(make_error_code(CanErrc::kUnexpectedFrameSize));
+  }
   canfd_frame k{};
   std::memcpy(&k, data, nbytes);
   protocol::CanFrame f;
   f.fd = nbytes == CANFD_MTU;
   if (f.fd ? !protocol::is_valid_fd_length(k.len) : k.len > CAN_MAX_DLEN) {
-    return CanErrc::kInvalidLength;
+    return std::unexpected(make_error_code(CanErrc::kInvalidLength));
   }
   if ((k.can_id & CAN_ERR_FLAG) != 0) {
     f.error = true;
@@ -121,14 +116,13 @@ std::error_code from_kernel(const void* data, std::size_t nbytes,
   f.len = k.len;
   if (f.fd) f.fd_flags = k.flags & (CANFD_BRS | CANFD_ESI);
   if (!f.remote) std::copy_n(k.data, k.len, f.data.begin());
-  out = f;
-  return {};
+  return f;
 }
 
-void parse_control(const msghdr& msg, RxMetadata& out) noexcept {
-  out = RxMetadata{};
+RxMetadata parse_control(const msghdr& msg) noexcept {
+  RxMetadata out;
   out.control_truncated = (msg.msg_flags & MSG_CTRUNC) != 0;
-  if (msg.msg_control == nullptr || msg.msg_controllen < sizeof(cmsghdr)) return;
+  if (msg.msg_control == nullptr || msg.msg_controllen < sizeof(cmsghdr)) return out;
   auto* m = const_cast<msghdr*>(&msg);  // the CMSG macros take non-const pointers
   for (cmsghdr* c = CMSG_FIRSTHDR(m); c != nullptr; c = CMSG_NXTHDR(m, c)) {
     if (c->cmsg_level != SOL_SOCKET) continue;
@@ -186,6 +180,7 @@ void parse_control(const msghdr& msg, RxMetadata& out) noexcept {
         break;
     }
   }
+  return out;
 }
 
 }  // namespace agw::gateway::can

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <expected>
 #include <system_error>
 
 #include "gateway/can/status.hpp"
@@ -53,20 +54,21 @@ struct CanFilter {
   return frame.fd ? CANFD_MTU : CAN_MTU;
 }
 
-/// Fills `out` (a canfd_frame, whose first CAN_MTU bytes are a can_frame for classic frames)
-/// and returns the number of bytes to send, CAN_MTU or CANFD_MTU. Errors (nothing written that
-/// matters, returns 0): CanErrc::kInvalidId, invalid_length, remote_fd_frame. Error frames are
-/// allowed (class bits in id) so that tests can inject them on vcan.
-std::size_t to_kernel(const protocol::CanFrame& frame, canfd_frame& out,
-                      std::error_code& ec) noexcept;
+/// The kernel's form of `frame`: a canfd_frame whose first CAN_MTU bytes are a can_frame for
+/// classic frames; send wire_size(frame) bytes of it. Errors: CanErrc::kInvalidId,
+/// kInvalidLength, kRemoteFdFrame. Error frames are allowed (class bits in id) so that tests
+/// can inject them on vcan.
+[[nodiscard]] std::expected<canfd_frame, std::error_code> to_kernel(
+    const protocol::CanFrame& frame) noexcept;
 
 /// Parses `nbytes` of a received frame (CAN_MTU: can_frame, CANFD_MTU: canfd_frame).
-/// Errors: CanErrc::kUnexpectedFrameSize, invalid_length (classic len > 8 or bad FD length).
-std::error_code from_kernel(const void* data, std::size_t nbytes, protocol::CanFrame& out) noexcept;
+/// Errors: CanErrc::kUnexpectedFrameSize, kInvalidLength (classic len > 8 or bad FD length).
+[[nodiscard]] std::expected<protocol::CanFrame, std::error_code> from_kernel(
+    const void* data, std::size_t nbytes) noexcept;
 
 /// Reads the timestamp (SCM_TIMESTAMPNS, SCM_TIMESTAMP, SCM_TIMESTAMPING software stamp, old
 /// and new 64-bit layouts) and the SO_RXQ_OVFL count from `msg`'s control messages.
-void parse_control(const msghdr& msg, RxMetadata& out) noexcept;
+[[nodiscard]] RxMetadata parse_control(const msghdr& msg) noexcept;
 
 /// Space for the control messages CanSocket enables (timestamp + drop count), with margin.
 inline constexpr std::size_t kControlBufferSize =

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <expected>
 #include <string_view>
 #include <system_error>
 #include <type_traits>
@@ -24,7 +25,7 @@ enum class SendResult : std::uint8_t {
   kLinkDown,      ///< ENETDOWN / ENODEV / ENXIO, or the link is known absent: dropped, counted
   kInvalidFrame,  ///< the CanFrame cannot be expressed (bad id/length, FD not enabled): nothing
                   ///< sent
-  kFailed,        ///< any other error (see the error_code): dropped, counted
+  kFailed,        ///< any other error (see SendError::code): dropped, counted
 };
 
 /// Errors of this layer that errno has no name for. Kernel errors stay std::system_category.
@@ -41,6 +42,18 @@ enum class CanErrc {
 [[nodiscard]] const std::error_category& can_category() noexcept;
 [[nodiscard]] inline std::error_code make_error_code(CanErrc e) noexcept {
   return {static_cast<int>(e), can_category()};
+}
+
+/// Why CanSocket::send() did not hand a frame to the kernel. No text (the send path does not
+/// allocate): code.message() names the errno or CanErrc.
+struct SendError {
+  SendResult result = SendResult::kFailed;  ///< never kSent
+  std::error_code code;                     ///< the errno or CanErrc behind `result`
+};
+
+/// What send_batch() reports for the same frame: kSent, or the error's result.
+[[nodiscard]] constexpr SendResult send_result(const std::expected<void, SendError>& r) noexcept {
+  return r ? SendResult::kSent : r.error().result;
 }
 
 [[nodiscard]] std::string_view to_string(LinkState s) noexcept;

@@ -36,7 +36,7 @@ class SocketTransmitter final : public CanTransmitter {
  public:
   explicit SocketTransmitter(can::CanSocket& socket) noexcept : socket_(&socket) {}
   can::SendResult send(const protocol::CanFrame& frame) noexcept override {
-    return socket_->send(frame);
+    return can::send_result(socket_->send(frame));
   }
   void send_batch(std::span<const protocol::CanFrame> frames,
                   std::span<can::SendResult> results) noexcept override {

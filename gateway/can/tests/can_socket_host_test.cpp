@@ -9,36 +9,35 @@ namespace agw::gateway::can {
 namespace {
 
 TEST(CanSocketHost, RejectsBadInterfaceNames) {
-  std::error_code ec;
   for (const std::string_view name :
        {std::string_view{}, std::string_view{"sixteen_chars_xx"}, std::string_view{"a\0b", 3}}) {
-    CanSocket s = CanSocket::open(name, {}, ec);
-    EXPECT_EQ(ec, CanErrc::kInvalidInterfaceName) << "name of " << name.size() << " chars";
-    EXPECT_FALSE(s.is_open());
-    EXPECT_EQ(s.link_state(), LinkState::kClosed);
+    const auto s = CanSocket::open(name, {});
+    ASSERT_FALSE(s) << "name of " << name.size() << " chars";
+    EXPECT_EQ(s.error(), CanErrc::kInvalidInterfaceName) << "name of " << name.size() << " chars";
   }
 }
 
 TEST(CanSocketHost, MissingInterfaceIsAClearErrorNotACrash) {
   // Without CAN in the kernel: EAFNOSUPPORT; with CAN: ENODEV (no such interface).
-  std::error_code ec;
-  CanSocket s = CanSocket::open("agwnone0", {}, ec);
-  ASSERT_TRUE(ec);
+  const auto s = CanSocket::open("agwnone0", {});
+  ASSERT_FALSE(s);
+  const std::error_code ec = s.error();
   EXPECT_TRUE(ec == std::errc::address_family_not_supported || ec == std::errc::no_such_device)
       << ec.message();
-  EXPECT_FALSE(s.is_open());
-  EXPECT_EQ(s.fd(), -1);
 }
 
 TEST(CanSocketHost, ClosedSocketRefusesWithNotOpen) {
   CanSocket s;
-  std::error_code ec;
   protocol::CanFrame f;
-  EXPECT_EQ(s.send(f, ec), SendResult::kFailed);
-  EXPECT_EQ(ec, CanErrc::kNotOpen);
+  const auto sent = s.send(f);
+  ASSERT_FALSE(sent);
+  EXPECT_EQ(sent.error().result, SendResult::kFailed);
+  EXPECT_EQ(sent.error().code, CanErrc::kNotOpen);
+  EXPECT_EQ(send_result(sent), SendResult::kFailed);
   RxMetadata meta;
-  EXPECT_FALSE(s.receive(f, meta, ec));
-  EXPECT_EQ(ec, CanErrc::kNotOpen);
+  const auto got = s.receive(f, meta);
+  ASSERT_FALSE(got);
+  EXPECT_EQ(got.error(), CanErrc::kNotOpen);
   EXPECT_EQ(s.refresh_link(), CanErrc::kNotOpen);
   EXPECT_FALSE(s.on_link_event(LinkEvent{}));
   EXPECT_FALSE(s.take_tx_overflow());
@@ -54,22 +53,21 @@ TEST(CanSocketHost, NamesOfStatesAndErrors) {
 }
 
 TEST(QueryLinkHost, ReadsLoopbackAndReportsMissingInterfaces) {
-  LinkEvent lo;
-  ASSERT_FALSE(query_link("lo", lo));
-  EXPECT_EQ(lo.name_view(), "lo");
-  EXPECT_GT(lo.ifindex, 0);
-  EXPECT_TRUE(lo.up);
-  EXPECT_FALSE(lo.removed);
-  LinkEvent none;
-  EXPECT_EQ(query_link("agwnone0", none), std::errc::no_such_device);
-  EXPECT_EQ(query_link("", none), CanErrc::kInvalidInterfaceName);
-  EXPECT_EQ(query_link("sixteen_chars_xx", none), CanErrc::kInvalidInterfaceName);
+  const auto lo = query_link("lo");
+  ASSERT_TRUE(lo) << lo.error().message();
+  EXPECT_EQ(lo->name_view(), "lo");
+  EXPECT_GT(lo->ifindex, 0);
+  EXPECT_TRUE(lo->up);
+  EXPECT_FALSE(lo->removed);
+  EXPECT_EQ(query_link("agwnone0").error(), std::errc::no_such_device);
+  EXPECT_EQ(query_link("").error(), CanErrc::kInvalidInterfaceName);
+  EXPECT_EQ(query_link("sixteen_chars_xx").error(), CanErrc::kInvalidInterfaceName);
 }
 
 TEST(InterfaceMonitorHost, OpensWithoutPrivilegeAndDrainsNothing) {
-  std::error_code ec;
-  InterfaceMonitor m = InterfaceMonitor::open(ec);
-  ASSERT_FALSE(ec) << ec.message();
+  auto opened = InterfaceMonitor::open();
+  ASSERT_TRUE(opened) << opened.error().message();
+  InterfaceMonitor m = std::move(*opened);
   ASSERT_TRUE(m.is_open());
   int events = 0;
   auto count = [&](const LinkEvent&) { ++events; };

@@ -95,8 +95,7 @@ class VcanInterface {
   /// Without SIOCGIFINDEX: as root, a lookup of a missing name makes the kernel try to load a
   /// module of that name, which takes seconds in the guest.
   static bool exists(const std::string& name) {
-    LinkEvent e;
-    return !query_link(name, e);
+    return query_link(name).has_value();
   }
   VcanInterface(const VcanInterface&) = delete;
   VcanInterface& operator=(const VcanInterface&) = delete;
@@ -133,17 +132,27 @@ protocol::CanFrame counter_frame(std::uint32_t id, std::uint32_t n) {
 }
 
 CanSocket open_or_fail(const std::string& iface, const CanSocketOptions& o = {}) {
-  std::error_code ec;
-  CanSocket s = CanSocket::open(iface, o, ec);
-  EXPECT_FALSE(ec) << "open " << iface << ": " << ec.message();
-  return s;
+  auto s = CanSocket::open(iface, o);
+  EXPECT_TRUE(s) << "open " << iface << ": " << s.error().message();
+  return s ? std::move(*s) : CanSocket{};
 }
 
 CanProbe probe_or_fail(const std::string& iface, bool fd = false) {
-  std::error_code ec;
-  CanProbe p = CanProbe::open(iface, ec, fd);
-  EXPECT_FALSE(ec) << "probe " << iface << ": " << ec.message();
-  return p;
+  auto p = CanProbe::open(iface, fd);
+  EXPECT_TRUE(p) << "probe " << iface << ": " << p.error().message();
+  return p ? std::move(*p) : CanProbe{};
+}
+
+/// A receive() that delivered a frame (not: nothing to read, time-out, or an error consumed).
+bool got_frame(const std::expected<bool, std::error_code>& r) {
+  return r && *r;
+}
+
+/// got_frame() as a gtest assertion that names the error or the time-out.
+::testing::AssertionResult received(const std::expected<bool, std::error_code>& r) {
+  if (!r) return ::testing::AssertionFailure() << r.error().message();
+  if (!*r) return ::testing::AssertionFailure() << "nothing received (time-out)";
+  return ::testing::AssertionSuccess();
 }
 
 /// Reads what is queued on `s` right now (no waiting).
@@ -151,11 +160,11 @@ std::vector<protocol::CanFrame> read_all(CanSocket& s) {
   std::vector<protocol::CanFrame> out;
   protocol::CanFrame f;
   RxMetadata meta;
-  std::error_code ec;
   for (int guard = 0; guard < 100000; ++guard) {
-    if (s.receive(f, meta, ec)) {
+    const auto r = s.receive(f, meta);
+    if (got_frame(r)) {
       out.push_back(f);
-    } else if (!ec) {
+    } else if (r) {
       break;
     }
   }
@@ -180,11 +189,10 @@ TEST(CanSocketVcan, SendAndReceiveWithKernelTimestamps) {
                                                   data_frame(0x000, {})};
   for (const auto& f : frames) {
     const auto before = std::chrono::system_clock::now();
-    ASSERT_EQ(gw.send(f), SendResult::kSent);
+    ASSERT_EQ(send_result(gw.send(f)), SendResult::kSent);
     protocol::CanFrame got;
     KernelTime t;
-    std::error_code ec;
-    ASSERT_TRUE(probe.receive(got, t, 1s, ec)) << ec.message();
+    ASSERT_TRUE(received(probe.receive(got, t, 1s)));
     const auto after = std::chrono::system_clock::now();
     EXPECT_EQ(got, f);
     // The kernel stamps with CLOCK_REALTIME at reception: between send and our return.
@@ -226,22 +234,23 @@ TEST(CanSocketVcan, CanFdFramesOnlyWhereEnabled) {
   for (std::size_t i = 0; i < 64; ++i)
     fd.data[i] = static_cast<std::uint8_t>(0xC0 + i);
 
-  std::error_code ec;
-  EXPECT_EQ(classic.send(fd, ec), SendResult::kInvalidFrame);
-  EXPECT_EQ(ec, CanErrc::kFdNotEnabled);
+  const auto refused = classic.send(fd);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().result, SendResult::kInvalidFrame);
+  EXPECT_EQ(refused.error().code, CanErrc::kFdNotEnabled);
   EXPECT_EQ(classic.counters().tx_invalid, 1u);
 
-  ASSERT_EQ(gw.send(fd), SendResult::kSent);
+  ASSERT_EQ(send_result(gw.send(fd)), SendResult::kSent);
   const protocol::CanFrame sentinel = data_frame(0x7A1, {1});
-  ASSERT_EQ(gw.send(sentinel), SendResult::kSent);
+  ASSERT_EQ(send_result(gw.send(sentinel)), SendResult::kSent);
   protocol::CanFrame got;
   KernelTime t;
-  ASSERT_TRUE(fd_probe.receive(got, t, 1s, ec)) << ec.message();
+  ASSERT_TRUE(received(fd_probe.receive(got, t, 1s)));
   EXPECT_EQ(got, fd);
-  ASSERT_TRUE(fd_probe.receive(got, t, 1s, ec)) << ec.message();
+  ASSERT_TRUE(received(fd_probe.receive(got, t, 1s)));
   EXPECT_EQ(got, sentinel);
   // A socket without CAN_RAW_FD_FRAMES never sees the FD frame: its first frame is the sentinel.
-  ASSERT_TRUE(classic_probe.receive(got, t, 1s, ec)) << ec.message();
+  ASSERT_TRUE(received(classic_probe.receive(got, t, 1s)));
   EXPECT_EQ(got, sentinel);
 }
 
@@ -372,12 +381,12 @@ TEST(CanSocketVcan, ReceiveOverflowIsCountedThroughSoRxqOvfl) {
 }
 
 TEST(CanSocketVcan, NotACanInterfaceOrMissingOneFailsOpen) {
-  std::error_code ec;
-  CanSocket lo = CanSocket::open("lo", {}, ec);
-  EXPECT_EQ(ec, std::errc::no_such_device) << ec.message();
-  EXPECT_FALSE(lo.is_open());
-  CanSocket missing = CanSocket::open("agwnone", {}, ec);
-  EXPECT_EQ(ec, std::errc::no_such_device) << ec.message();
+  const auto lo = CanSocket::open("lo", {});
+  ASSERT_FALSE(lo);
+  EXPECT_EQ(lo.error(), std::errc::no_such_device) << lo.error().message();
+  const auto missing = CanSocket::open("agwnone", {});
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error(), std::errc::no_such_device) << missing.error().message();
 }
 
 // ---- back-pressure --------------------------------------------------------------------------
@@ -393,14 +402,14 @@ TEST(CanSocketVcan, FullQueueIsCountedDroppedAndFlaggedOnce) {
   int sent = 0, full = 0, other = 0;
   std::error_code last_ec;
   for (std::uint32_t i = 0; i < 200; ++i) {
-    std::error_code ec;
-    switch (gw.send(counter_frame(0x190, i), ec)) {
+    const auto r = gw.send(counter_frame(0x190, i));
+    switch (send_result(r)) {
       case SendResult::kSent:
         ++sent;
         break;
       case SendResult::kQueueFull:
         ++full;
-        last_ec = ec;
+        last_ec = r.error().code;
         break;
       default:
         ++other;
@@ -425,10 +434,10 @@ TEST(CanSocketVcan, FullQueueIsCountedDroppedAndFlaggedOnce) {
   int full2 = 0;
   std::error_code ec2;
   for (std::uint32_t i = 0; i < 200; ++i) {
-    std::error_code ec;
-    if (gw2.send(counter_frame(0x191, i), ec) == SendResult::kQueueFull) {
+    const auto r = gw2.send(counter_frame(0x191, i));
+    if (send_result(r) == SendResult::kQueueFull) {
       ++full2;
-      ec2 = ec;
+      ec2 = r.error().code;
     }
   }
   EXPECT_GT(full2, 0);
@@ -439,7 +448,7 @@ TEST(CanSocketVcan, FullQueueIsCountedDroppedAndFlaggedOnce) {
   ASSERT_EQ(sh("tc qdisc del dev " + vc.name() + " root"), 0);
   std::this_thread::sleep_for(50ms);
   CanSocket gw3 = open_or_fail(vc.name());
-  EXPECT_EQ(gw3.send(counter_frame(0x192, 0)), SendResult::kSent);
+  EXPECT_EQ(send_result(gw3.send(counter_frame(0x192, 0))), SendResult::kSent);
   EXPECT_EQ(gw.link_state(), LinkState::kUp);
 }
 
@@ -459,7 +468,7 @@ TEST(CanSocketVcan, FullQueueDoesNotSpinTheLoop) {
       1ms,
       [&](std::uint64_t) {
         for (int i = 0; i < 10; ++i)
-          full += gw.send(counter_frame(0x190, 0)) == SendResult::kQueueFull;
+          full += send_result(gw.send(counter_frame(0x190, 0))) == SendResult::kQueueFull;
         if (++ticks == 100) loop.stop();
       },
       ec);
@@ -479,12 +488,24 @@ class LinkRig {
  public:
   explicit LinkRig(const std::string& iface) : loop_(ec_) {
     if (ec_) return;
-    monitor_ = InterfaceMonitor::open(ec_);
-    if (ec_) return;
-    gw_ = CanSocket::open(iface, {}, ec_);
-    if (ec_) return;
-    probe_ = CanProbe::open(iface, ec_);
-    if (ec_) return;
+    auto monitor = InterfaceMonitor::open();
+    if (!monitor) {
+      ec_ = monitor.error();
+      return;
+    }
+    monitor_ = std::move(*monitor);
+    auto gw = CanSocket::open(iface, {});
+    if (!gw) {
+      ec_ = gw.error();
+      return;
+    }
+    gw_ = std::move(*gw);
+    auto probe = CanProbe::open(iface);
+    if (!probe) {
+      ec_ = probe.error();
+      return;
+    }
+    probe_ = std::move(*probe);
     loop_.add_fd(
         monitor_.fd(), EPOLLIN, [this](std::uint32_t) { on_monitor(); }, ec_);
     if (ec_) return;
@@ -565,10 +586,10 @@ class LinkRig {
   void on_probe() {
     protocol::CanFrame f;
     RxMetadata meta;
-    std::error_code ec;
     for (int guard = 0; guard < 1000; ++guard) {
-      if (!probe_.socket().receive(f, meta, ec)) {
-        if (!ec) break;
+      const auto r = probe_.socket().receive(f, meta);
+      if (!got_frame(r)) {
+        if (r) break;
         continue;
       }
       if (f.error || f.id != 0x190) continue;
@@ -580,7 +601,7 @@ class LinkRig {
   }
   void on_tick() {
     ++tick_count_;
-    const SendResult r = gw_.send(counter_frame(0x190, next_++));
+    const SendResult r = send_result(gw_.send(counter_frame(0x190, next_++)));
     if (r == SendResult::kSent) ++sent_ok_;
     if (r == SendResult::kLinkDown) ++sent_down_;
     note_state();
@@ -717,15 +738,16 @@ TEST(CanSocketVcan, DownUpWithoutMonitorRecoversOnTheNextSend) {
   REQUIRE_VCAN(vc);
   CanSocket gw = open_or_fail(vc.name());
   ASSERT_EQ(vc.run("set dev {} down"), 0);
-  std::error_code ec;
-  EXPECT_EQ(gw.send(data_frame(0x190, {1}), ec), SendResult::kLinkDown);
-  EXPECT_EQ(ec, std::errc::network_down) << ec.message();
+  const auto down = gw.send(data_frame(0x190, {1}));
+  ASSERT_FALSE(down);
+  EXPECT_EQ(down.error().result, SendResult::kLinkDown);
+  EXPECT_EQ(down.error().code, std::errc::network_down) << down.error().code.message();
   EXPECT_EQ(gw.link_state(), LinkState::kDown);
   ASSERT_EQ(vc.run("set dev {} up"), 0);
   // The pending ENETDOWN may cost one frame; the binding itself survived.
-  SendResult r = gw.send(data_frame(0x190, {2}), ec);
-  if (r != SendResult::kSent) r = gw.send(data_frame(0x190, {3}), ec);
-  EXPECT_EQ(r, SendResult::kSent) << ec.message();
+  auto r = gw.send(data_frame(0x190, {2}));
+  if (!r) r = gw.send(data_frame(0x190, {3}));
+  EXPECT_TRUE(r) << r.error().code.message();
   EXPECT_EQ(gw.link_state(), LinkState::kUp);
   EXPECT_EQ(gw.counters().rebinds, 0u);
 }
@@ -733,20 +755,20 @@ TEST(CanSocketVcan, DownUpWithoutMonitorRecoversOnTheNextSend) {
 TEST(CanSocketVcan, AbsentAtStartBindsWhenTheInterfaceAppears) {
   const std::string name = "agwlate0";
   if (VcanInterface::exists(name)) sh("ip link del dev " + name);
-  std::error_code ec;
-  CanSocket strict = CanSocket::open(name, {}, ec);
-  EXPECT_EQ(ec, std::errc::no_such_device);
+  const auto strict = CanSocket::open(name, {});
+  ASSERT_FALSE(strict);
+  EXPECT_EQ(strict.error(), std::errc::no_such_device);
 
   CanSocketOptions o;
   o.allow_absent = true;
-  CanSocket gw = CanSocket::open(name, o, ec);
-  ASSERT_FALSE(ec) << ec.message();
+  CanSocket gw = open_or_fail(name, o);
   EXPECT_EQ(gw.link_state(), LinkState::kAbsent);
-  EXPECT_EQ(gw.send(data_frame(0x190, {1}), ec), SendResult::kLinkDown);
+  EXPECT_EQ(send_result(gw.send(data_frame(0x190, {1}))), SendResult::kLinkDown);
   EXPECT_EQ(gw.counters().tx_link_down, 1u);
 
-  InterfaceMonitor monitor = InterfaceMonitor::open(ec);
-  ASSERT_FALSE(ec);
+  auto opened = InterfaceMonitor::open();
+  ASSERT_TRUE(opened) << opened.error().message();
+  InterfaceMonitor monitor = std::move(*opened);
   VcanInterface vc(name);
   REQUIRE_VCAN(vc);
   auto feed = [&](const LinkEvent& e) { gw.on_link_event(e); };
@@ -758,17 +780,17 @@ TEST(CanSocketVcan, AbsentAtStartBindsWhenTheInterfaceAppears) {
   EXPECT_EQ(gw.counters().rebinds, 0u) << "the first bind is not a re-bind";
   EXPECT_GE(monitor.counters().link_events, 1u);
   CanProbe probe = probe_or_fail(name);
-  ASSERT_EQ(gw.send(data_frame(0x190, {2})), SendResult::kSent);
+  ASSERT_EQ(send_result(gw.send(data_frame(0x190, {2}))), SendResult::kSent);
   protocol::CanFrame got;
   KernelTime t;
-  ASSERT_TRUE(probe.receive(got, t, 1s, ec)) << ec.message();
+  ASSERT_TRUE(received(probe.receive(got, t, 1s)));
   EXPECT_EQ(got, data_frame(0x190, {2}));
 }
 
 TEST(CanSocketVcan, MonitorReportsAddUpDownRemove) {
-  std::error_code ec;
-  InterfaceMonitor monitor = InterfaceMonitor::open(ec);
-  ASSERT_FALSE(ec);
+  auto opened = InterfaceMonitor::open();
+  ASSERT_TRUE(opened) << opened.error().message();
+  InterfaceMonitor monitor = std::move(*opened);
   std::vector<LinkEvent> events;
   {
     VcanInterface vc("agwmon0");
@@ -807,22 +829,21 @@ TEST(CanSocketVcan, SendAndReceiveDoNotAllocate) {
   protocol::CanFrame got;
   KernelTime t;
   RxMetadata meta;
-  std::error_code ec;
   // Warm-up (first use of every path).
-  ASSERT_EQ(gw.send(counter_frame(0x190, 0)), SendResult::kSent);
-  ASSERT_TRUE(probe.receive(got, t, 1s, ec));
+  ASSERT_EQ(send_result(gw.send(counter_frame(0x190, 0))), SendResult::kSent);
+  ASSERT_TRUE(received(probe.receive(got, t, 1s)));
   ASSERT_FALSE(probe.send(counter_frame(0x6F0, 0)));
-  for (int i = 0; i < 1000 && !gw.receive(got, meta, ec); ++i)
+  for (int i = 0; i < 1000 && !got_frame(gw.receive(got, meta)); ++i)
     std::this_thread::sleep_for(1ms);
 
   std::uint64_t sent = 0, probe_rx = 0, gw_rx = 0;
   const std::uint64_t before = agw::test::new_calls();
   for (std::uint32_t i = 1; i <= 1000; ++i) {
-    sent += gw.send(counter_frame(0x190, i)) == SendResult::kSent;
-    probe_rx += probe.receive(got, t, 1s, ec);
+    sent += send_result(gw.send(counter_frame(0x190, i))) == SendResult::kSent;
+    probe_rx += got_frame(probe.receive(got, t, 1s));
     (void)probe.send(counter_frame(0x6F0, i));
     for (int k = 0; k < 1000; ++k) {
-      if (gw.receive(got, meta, ec)) {
+      if (got_frame(gw.receive(got, meta))) {
         ++gw_rx;
         break;
       }

@@ -25,23 +25,23 @@ protocol::CanFrame classic(std::uint32_t id, std::initializer_list<std::uint8_t>
 }
 
 protocol::CanFrame round_trip(const protocol::CanFrame& in, std::size_t expected_size) {
-  canfd_frame k;
-  std::error_code ec;
-  const std::size_t n = to_kernel(in, k, ec);
-  EXPECT_FALSE(ec) << ec.message();
+  const auto k = to_kernel(in);
+  EXPECT_TRUE(k) << k.error().message();
+  if (!k) return {};
+  const std::size_t n = wire_size(in);
   EXPECT_EQ(n, expected_size);
-  protocol::CanFrame out;
-  EXPECT_FALSE(from_kernel(&k, n, out));
-  return out;
+  const auto out = from_kernel(&*k, n);
+  EXPECT_TRUE(out) << out.error().message();
+  return out.value_or(protocol::CanFrame{});
 }
 
 TEST(SocketCanAbi, StandardFrameLayout) {
   const protocol::CanFrame f = classic(0x190, {1, 2, 3});
-  canfd_frame k;
-  std::error_code ec;
-  ASSERT_EQ(to_kernel(f, k, ec), CAN_MTU);
+  const auto k = to_kernel(f);
+  ASSERT_TRUE(k);
+  ASSERT_EQ(wire_size(f), CAN_MTU);
   can_frame c;
-  std::memcpy(&c, &k, CAN_MTU);
+  std::memcpy(&c, &*k, CAN_MTU);
   EXPECT_EQ(c.can_id, 0x190u);
   EXPECT_EQ(c.len, 3);
   EXPECT_EQ(c.data[0], 1);
@@ -52,23 +52,24 @@ TEST(SocketCanAbi, StandardFrameLayout) {
 
 TEST(SocketCanAbi, ExtendedRemoteAndErrorFlags) {
   const protocol::CanFrame ext = classic(0x18DAF110, {0xAA}, true);
-  canfd_frame k;
-  std::error_code ec;
-  ASSERT_EQ(to_kernel(ext, k, ec), CAN_MTU);
+  canfd_frame k = to_kernel(ext).value();
+  ASSERT_EQ(wire_size(ext), CAN_MTU);
   EXPECT_EQ(k.can_id, 0x18DAF110u | CAN_EFF_FLAG);
   EXPECT_EQ(round_trip(ext, CAN_MTU), ext);
 
   protocol::CanFrame rtr = classic(0x123, {});
   rtr.remote = true;
   rtr.len = 4;  // requested DLC
-  ASSERT_EQ(to_kernel(rtr, k, ec), CAN_MTU);
+  k = to_kernel(rtr).value();
+  ASSERT_EQ(wire_size(rtr), CAN_MTU);
   EXPECT_EQ(k.can_id, 0x123u | CAN_RTR_FLAG);
   EXPECT_EQ(k.len, 4);
   EXPECT_EQ(round_trip(rtr, CAN_MTU), rtr);
 
   protocol::CanFrame err = classic(CAN_ERR_BUSOFF | CAN_ERR_CRTL, {0, 0x20, 0, 0, 0, 0, 0, 0});
   err.error = true;
-  ASSERT_EQ(to_kernel(err, k, ec), CAN_MTU);
+  k = to_kernel(err).value();
+  ASSERT_EQ(wire_size(err), CAN_MTU);
   EXPECT_EQ(k.can_id, CAN_ERR_FLAG | CAN_ERR_BUSOFF | CAN_ERR_CRTL);
   EXPECT_EQ(round_trip(err, CAN_MTU), err);
 }
@@ -81,9 +82,8 @@ TEST(SocketCanAbi, FdFrameWithFlags) {
   f.len = 64;
   for (int i = 0; i < 64; ++i)
     f.data[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(i);
-  canfd_frame k;
-  std::error_code ec;
-  ASSERT_EQ(to_kernel(f, k, ec), CANFD_MTU);
+  const canfd_frame k = to_kernel(f).value();
+  ASSERT_EQ(wire_size(f), CANFD_MTU);
   EXPECT_EQ(k.flags, CANFD_BRS);
   EXPECT_EQ(k.len, 64);
   EXPECT_EQ(k.data[63], 63);
@@ -91,46 +91,44 @@ TEST(SocketCanAbi, FdFrameWithFlags) {
 }
 
 TEST(SocketCanAbi, RejectsWhatTheWireCannotCarry) {
-  canfd_frame k;
-  std::error_code ec;
-  EXPECT_EQ(to_kernel(classic(0x800, {}), k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::kInvalidId) << "12-bit id as standard";
-  EXPECT_EQ(to_kernel(classic(0x20000000, {}, true), k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::kInvalidId) << "30-bit id as extended";
+  EXPECT_EQ(to_kernel(classic(0x800, {})).error(), CanErrc::kInvalidId) << "12-bit id as standard";
+  EXPECT_EQ(to_kernel(classic(0x20000000, {}, true)).error(), CanErrc::kInvalidId)
+      << "30-bit id as extended";
 
   protocol::CanFrame long_classic = classic(1, {});
   long_classic.len = 9;
-  EXPECT_EQ(to_kernel(long_classic, k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::kInvalidLength);
+  EXPECT_EQ(to_kernel(long_classic).error(), CanErrc::kInvalidLength);
 
   protocol::CanFrame fd = classic(1, {});
   fd.fd = true;
   for (const unsigned bad : {9u, 13u, 33u, 63u, 65u}) {
     fd.len = static_cast<std::uint8_t>(bad);
-    EXPECT_EQ(to_kernel(fd, k, ec), 0u) << bad;
-    EXPECT_EQ(ec, CanErrc::kInvalidLength) << bad;
+    const auto k = to_kernel(fd);
+    ASSERT_FALSE(k) << bad;
+    EXPECT_EQ(k.error(), CanErrc::kInvalidLength) << bad;
   }
   fd.len = 8;
   fd.remote = true;
-  EXPECT_EQ(to_kernel(fd, k, ec), 0u);
-  EXPECT_EQ(ec, CanErrc::kRemoteFdFrame);
-  EXPECT_FALSE(ec.message().empty());
+  const auto remote_fd = to_kernel(fd);
+  ASSERT_FALSE(remote_fd);
+  EXPECT_EQ(remote_fd.error(), CanErrc::kRemoteFdFrame);
+  EXPECT_FALSE(remote_fd.error().message().empty());
 }
 
 TEST(SocketCanAbi, FromKernelChecksSizeAndLength) {
-  protocol::CanFrame out;
   canfd_frame k{};
   k.can_id = 0x100;
-  EXPECT_EQ(from_kernel(&k, 8, out), CanErrc::kUnexpectedFrameSize);
-  EXPECT_EQ(from_kernel(&k, CANFD_MTU - 1, out), CanErrc::kUnexpectedFrameSize);
+  EXPECT_EQ(from_kernel(&k, 8).error(), CanErrc::kUnexpectedFrameSize);
+  EXPECT_EQ(from_kernel(&k, CANFD_MTU - 1).error(), CanErrc::kUnexpectedFrameSize);
   k.len = 9;
-  EXPECT_EQ(from_kernel(&k, CAN_MTU, out), CanErrc::kInvalidLength);
+  EXPECT_EQ(from_kernel(&k, CAN_MTU).error(), CanErrc::kInvalidLength);
   k.len = 10;
-  EXPECT_EQ(from_kernel(&k, CANFD_MTU, out), CanErrc::kInvalidLength);
+  EXPECT_EQ(from_kernel(&k, CANFD_MTU).error(), CanErrc::kInvalidLength);
   k.len = 12;
-  EXPECT_FALSE(from_kernel(&k, CANFD_MTU, out));
-  EXPECT_TRUE(out.fd);
-  EXPECT_EQ(out.len, 12);
+  const auto out = from_kernel(&k, CANFD_MTU);
+  ASSERT_TRUE(out) << out.error().message();
+  EXPECT_TRUE(out->fd);
+  EXPECT_EQ(out->len, 12);
 }
 
 TEST(SocketCanAbi, ExactFilterCarriesEffAndRtrInTheMask) {
@@ -183,8 +181,7 @@ TEST(ParseControl, TimestampNsAndDropCount) {
   b.add(SOL_SOCKET, SCM_TIMESTAMPNS, timespec{kSec, 123'456'789})
       .add(SOL_SOCKET, SO_RXQ_OVFL, std::uint32_t{42});
   const msghdr m = b.msg();
-  RxMetadata meta;
-  parse_control(m, meta);
+  const RxMetadata meta = parse_control(m);
   ASSERT_TRUE(meta.has_time);
   EXPECT_EQ(meta.time.time_since_epoch().count(), kSec * 1'000'000'000 + 123'456'789);
   ASSERT_TRUE(meta.has_drops);
@@ -196,8 +193,7 @@ TEST(ParseControl, MicrosecondTimestamp) {
   ControlBuilder b;
   b.add(SOL_SOCKET, SCM_TIMESTAMP, timeval{kSec, 250'000});
   const msghdr m = b.msg();
-  RxMetadata meta;
-  parse_control(m, meta);
+  const RxMetadata meta = parse_control(m);
   ASSERT_TRUE(meta.has_time);
   EXPECT_EQ(meta.time.time_since_epoch().count(), kSec * 1'000'000'000 + 250'000'000);
   EXPECT_FALSE(meta.has_drops);
@@ -211,8 +207,7 @@ TEST(ParseControl, TimestampingPrefersSoftwareFallsBackToHardware) {
     ControlBuilder b;
     b.add(SOL_SOCKET, SCM_TIMESTAMPING, Three{{{kSec, 1}, {0, 0}, {kSec + 5, 0}}});
     const msghdr m = b.msg();
-    RxMetadata meta;
-    parse_control(m, meta);
+    const RxMetadata meta = parse_control(m);
     ASSERT_TRUE(meta.has_time);
     EXPECT_EQ(meta.time.time_since_epoch().count(), kSec * 1'000'000'000 + 1);
   }
@@ -220,8 +215,7 @@ TEST(ParseControl, TimestampingPrefersSoftwareFallsBackToHardware) {
     ControlBuilder b;
     b.add(SOL_SOCKET, SCM_TIMESTAMPING, Three{{{0, 0}, {0, 0}, {kSec + 5, 7}}});
     const msghdr m = b.msg();
-    RxMetadata meta;
-    parse_control(m, meta);
+    const RxMetadata meta = parse_control(m);
     ASSERT_TRUE(meta.has_time);
     EXPECT_EQ(meta.time.time_since_epoch().count(), (kSec + 5) * 1'000'000'000 + 7);
   }
@@ -231,24 +225,20 @@ TEST(ParseControl, IgnoresOtherLevelsAndReportsTruncation) {
   ControlBuilder b;
   b.add(IPPROTO_IP, SCM_TIMESTAMPNS, timespec{kSec, 0});  // same type number, other level
   const msghdr m = b.msg(MSG_CTRUNC);
-  RxMetadata meta;
-  meta.has_time = true;  // stale values must be reset
-  parse_control(m, meta);
+  const RxMetadata meta = parse_control(m);
   EXPECT_FALSE(meta.has_time);
   EXPECT_FALSE(meta.has_drops);
   EXPECT_TRUE(meta.control_truncated);
 
   msghdr empty{};
-  parse_control(empty, meta);
-  EXPECT_FALSE(meta.has_time);
+  EXPECT_FALSE(parse_control(empty).has_time);
 }
 
 TEST(ParseControl, ShortPayloadIsNotRead) {
   ControlBuilder b;
   b.add(SOL_SOCKET, SO_RXQ_OVFL, std::uint16_t{7});  // 2 bytes: not a valid drop count
   const msghdr m = b.msg();
-  RxMetadata meta;
-  parse_control(m, meta);
+  const RxMetadata meta = parse_control(m);
   EXPECT_FALSE(meta.has_drops);
 }
 

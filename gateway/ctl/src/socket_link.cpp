@@ -36,9 +36,9 @@ std::expected<std::unique_ptr<SocketLink>, LinkFailure> SocketLink::open(
   o.error_mask = 0;
   o.timestamps = true;
   o.receive_buffer = options.receive_buffer;
-  std::error_code ec;
-  can::CanSocket socket = can::CanSocket::open(interface, o, ec);
-  if (ec) {
+  auto opened = can::CanSocket::open(interface, o);
+  if (!opened) {
+    const std::error_code ec = opened.error();
     if (is(ec, EAFNOSUPPORT))
       return std::unexpected(
           LinkFailure{LinkFailure::Kind::kNoSocketCan,
@@ -52,6 +52,7 @@ std::expected<std::unique_ptr<SocketLink>, LinkFailure> SocketLink::open(
     return std::unexpected(LinkFailure{
         LinkFailure::Kind::kIo, fmt::format("CAN interface {}: {}", interface, ec.message())});
   }
+  can::CanSocket socket = std::move(*opened);
   // SO_RCVBUF is capped by net.core.rmem_max (208 KiB by default: ~0.4 s of 1 kHz frames); a
   // privileged ctl (CAP_NET_ADMIN) takes the whole buffer asked for. EPERM: the capped one stays.
   if (options.receive_buffer > 0) {
@@ -62,6 +63,7 @@ std::expected<std::unique_ptr<SocketLink>, LinkFailure> SocketLink::open(
     return std::unexpected(LinkFailure{
         LinkFailure::Kind::kDown,
         fmt::format("CAN interface {} is down (ip link set {} up)", interface, interface)});
+  std::error_code ec;
   auto loop = std::make_unique<loop::EventLoop>(ec);
   if (ec)
     return std::unexpected(
@@ -84,9 +86,11 @@ SocketLink::~SocketLink() = default;
 std::expected<void, LinkFailure> SocketLink::send(const protocol::CanFrame& frame) {
   // A full queue (ENOBUFS) is a moment of congestion: retried for up to 100 ms.
   for (int attempt = 0;; ++attempt) {
-    std::error_code ec;
-    switch (socket_.send(frame, ec)) {
-      case can::SendResult::kSent:
+    const auto sent = socket_.send(frame);
+    if (sent) return {};
+    const std::error_code ec = sent.error().code;
+    switch (sent.error().result) {
+      case can::SendResult::kSent:  // not an error result
         return {};
       case can::SendResult::kQueueFull:
         if (attempt < 100) {
@@ -109,14 +113,15 @@ std::expected<void, LinkFailure> SocketLink::send(const protocol::CanFrame& fram
 std::expected<bool, LinkFailure> SocketLink::try_receive(Event& out) {
   for (;;) {
     can::RxMetadata meta;
-    std::error_code ec;
-    if (socket_.receive(out.frame, meta, ec)) {
+    const auto got = socket_.receive(out.frame, meta);
+    if (got && *got) {
       out.kind = Event::Kind::kFrame;
       out.received = std::chrono::steady_clock::now();
       out.time = meta.has_time ? meta.time : wall_now();
       return true;
     }
-    if (!ec) return false;
+    if (got) return false;
+    const std::error_code ec = got.error();
     if (is(ec, ENETDOWN) || is(ec, ENODEV) || is(ec, ENXIO)) return std::unexpected(failure(ec));
     // A discarded invalid frame or a passing error: more frames may follow.
   }
