@@ -401,11 +401,11 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   p->config = config;
   p->log = &log;
   const GatewayConfig& c = p->config;
-  std::error_code ec;
 
   // ---- event loop first: SIGTERM/SIGINT blocked before any thread exists
-  p->loop = std::make_unique<loop::EventLoop>(ec);
-  if (ec) return std::unexpected(fmt::format("event loop: {}", ec.message()));
+  auto created = loop::EventLoop::create();
+  if (!created) return std::unexpected(fmt::format("event loop: {}", created.error().message()));
+  p->loop = std::move(*created);
   if (auto e = p->loop->stop_on_signals())
     return std::unexpected(fmt::format("signal handling: {}", e.message()));
 
@@ -566,47 +566,43 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
 
   // ---- event-loop registrations
   Parts* parts = p.get();
-  const auto fail_reg = [&](std::string_view what) {
-    return std::unexpected(fmt::format("event loop: {}: {}", what, ec.message()));
+  const auto fail_reg = [](std::string_view what, std::error_code e) {
+    return std::unexpected(fmt::format("event loop: {}: {}", what, e.message()));
   };
-  p->loop->add_fd(
-      p->socket.fd(), EPOLLIN, [parts](std::uint32_t) { parts->on_can_readable(); }, ec);
-  if (ec) return fail_reg("CAN socket");
+  if (const auto r = p->loop->add_fd(p->socket.fd(), EPOLLIN,
+                                     [parts](std::uint32_t) { parts->on_can_readable(); });
+      !r)
+    return fail_reg("CAN socket", r.error());
   if (p->monitor.is_open()) {
-    p->loop->add_fd(
-        p->monitor.fd(), EPOLLIN,
-        [parts](std::uint32_t) {
-          auto on_event = [parts](const can::LinkEvent& e) { parts->socket.on_link_event(e); };
-          parts->monitor.drain(on_event);
-          parts->note_link();
-        },
-        ec);
-    if (ec) return fail_reg("link monitor");
+    const auto r = p->loop->add_fd(p->monitor.fd(), EPOLLIN, [parts](std::uint32_t) {
+      auto on_event = [parts](const can::LinkEvent& e) { parts->socket.on_link_event(e); };
+      parts->monitor.drain(on_event);
+      parts->note_link();
+    });
+    if (!r) return fail_reg("link monitor", r.error());
   }
-  p->loop->add_fd(
-      p->wake_fd, EPOLLIN, [parts](std::uint32_t) { parts->on_wake(); }, ec);
-  if (ec) return fail_reg("wake-up eventfd");
+  if (const auto r =
+          p->loop->add_fd(p->wake_fd, EPOLLIN, [parts](std::uint32_t) { parts->on_wake(); });
+      !r)
+    return fail_reg("wake-up eventfd", r.error());
   if (const int fd = p->source->poll_fd(); fd >= 0) {
-    p->loop->add_fd(
-        fd, EPOLLIN,
-        [parts](std::uint32_t) {
-          const std::int64_t now = ns(parts->loop->now());
-          parts->tick(TickTime{now, now});
-        },
-        ec);
-    if (ec) return fail_reg("source");
+    const auto r = p->loop->add_fd(fd, EPOLLIN, [parts](std::uint32_t) {
+      const std::int64_t now = ns(parts->loop->now());
+      parts->tick(TickTime{now, now});
+    });
+    if (!r) return fail_reg("source", r.error());
   }
   // The only timer: the command machine's poll, the housekeeping and the watchdog ride on it.
-  p->sample_timer = p->loop->add_periodic_read_after(
-      c.tick_period, [parts](std::uint64_t) { parts->on_sample_timer(); }, ec);
-  if (ec) return fail_reg("sample timer");
+  const auto sample_timer = p->loop->add_periodic_read_after(
+      c.tick_period, [parts](std::uint64_t) { parts->on_sample_timer(); });
+  if (!sample_timer) return fail_reg("sample timer", sample_timer.error());
+  p->sample_timer = *sample_timer;
   p->tick_ns = std::chrono::nanoseconds(c.tick_period).count();
   p->first_tick_ns = monotonic_ns() + p->tick_ns;  // the grid, re-armed from a known start
   if (auto e = p->loop->arm_periodic(p->sample_timer,
                                      loop::TimePoint{std::chrono::nanoseconds(p->first_tick_ns)},
                                      c.tick_period)) {
-    ec = e;
-    return fail_reg("sample timer");
+    return fail_reg("sample timer", e);
   }
   if (c.sd_notify) {
     p->notifier = SystemdNotifier::from_environment();

@@ -34,21 +34,18 @@ constexpr std::uint64_t kIndexMask = 0xFFFF'FFFFu;
 
 }  // namespace
 
-EventLoop::EventLoop(std::error_code& ec) {
-  sigemptyset(&handled_);
-  sigemptyset(&saved_mask_);
-  epoll_fd_ = ::epoll_create1(EPOLL_CLOEXEC);
-  if (epoll_fd_ < 0) {
-    init_error_ = ec = last_errno();
-    return;
+std::expected<std::unique_ptr<EventLoop>, std::error_code> EventLoop::create() {
+  std::unique_ptr<EventLoop> loop(new EventLoop());
+  sigemptyset(&loop->handled_);
+  sigemptyset(&loop->saved_mask_);
+  loop->epoll_fd_ = ::epoll_create1(EPOLL_CLOEXEC);
+  if (loop->epoll_fd_ < 0) return std::unexpected(last_errno());
+  loop->wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (loop->wake_fd_ < 0) return std::unexpected(last_errno());
+  if (const auto wake = loop->make_entry(Kind::kWake, loop->wake_fd_, EPOLLIN); !wake) {
+    return std::unexpected(wake.error());
   }
-  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  if (wake_fd_ < 0) {
-    init_error_ = ec = last_errno();
-    return;
-  }
-  make_entry(Kind::kWake, wake_fd_, EPOLLIN, ec);
-  if (ec) init_error_ = ec;
+  return loop;
 }
 
 EventLoop::~EventLoop() {
@@ -64,20 +61,15 @@ EventLoop::~EventLoop() {
   }
 }
 
-EntryId EventLoop::make_entry(Kind kind, int fd, std::uint32_t events, std::error_code& ec) {
-  ec.clear();
-  if (init_error_) {
-    ec = init_error_;
-    return {};
-  }
+std::expected<EntryId, std::error_code> EventLoop::make_entry(Kind kind, int fd,
+                                                              std::uint32_t events) {
   std::size_t index = 0;
   if (!free_slots_.empty()) {
     index = static_cast<std::size_t>(free_slots_.back());
     free_slots_.pop_back();
   } else {
     if (entries_.size() >= kIndexMask) {
-      ec = std::make_error_code(std::errc::too_many_files_open);
-      return {};
+      return std::unexpected(std::make_error_code(std::errc::too_many_files_open));
     }
     entries_.emplace_back();
     index = entries_.size() - 1;
@@ -88,9 +80,9 @@ EntryId EventLoop::make_entry(Kind kind, int fd, std::uint32_t events, std::erro
   ev.events = events;
   ev.data.u64 = id.value;
   if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0) {
-    ec = last_errno();
+    const std::error_code failed = last_errno();
     free_slots_.push_back(static_cast<int>(index));
-    return {};
+    return std::unexpected(failed);
   }
   e.kind = kind;
   e.fd = fd;
@@ -116,13 +108,12 @@ const EventLoop::Entry* EventLoop::lookup(EntryId id) const noexcept {
   return const_cast<EventLoop*>(this)->lookup(id);  // NOLINT: same lookup, read-only use
 }
 
-EntryId EventLoop::add_fd(int fd, std::uint32_t events, FdCallback callback, std::error_code& ec) {
-  if (fd < 0 || !callback) {
-    ec = std::make_error_code(std::errc::invalid_argument);
-    return {};
-  }
-  const EntryId id = make_entry(Kind::kFd, fd, events, ec);
-  if (!ec) lookup(id)->on_fd = std::move(callback);
+std::expected<EntryId, std::error_code> EventLoop::add_fd(int fd, std::uint32_t events,
+                                                          FdCallback callback) {
+  if (fd < 0 || !callback)
+    return std::unexpected(std::make_error_code(std::errc::invalid_argument));
+  const auto id = make_entry(Kind::kFd, fd, events);
+  if (id) lookup(*id)->on_fd = std::move(callback);
   return id;
 }
 
@@ -137,44 +128,37 @@ std::error_code EventLoop::modify_fd(EntryId id, std::uint32_t events) {
   return {};
 }
 
-EntryId EventLoop::add_timer(TimerCallback callback, std::error_code& ec) {
-  if (!callback) {
-    ec = std::make_error_code(std::errc::invalid_argument);
-    return {};
-  }
+std::expected<EntryId, std::error_code> EventLoop::add_timer(TimerCallback callback) {
+  if (!callback) return std::unexpected(std::make_error_code(std::errc::invalid_argument));
   const int fd = ::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
-  if (fd < 0) {
-    ec = last_errno();
-    return {};
-  }
-  const EntryId id = make_entry(Kind::kTimer, fd, EPOLLIN, ec);
-  if (ec) {
+  if (fd < 0) return std::unexpected(last_errno());
+  const auto id = make_entry(Kind::kTimer, fd, EPOLLIN);
+  if (!id) {
     ::close(fd);
-    return {};
+    return id;
   }
-  lookup(id)->on_timer = std::move(callback);
+  lookup(*id)->on_timer = std::move(callback);
   return id;
 }
 
-EntryId EventLoop::add_periodic(Duration period, TimerCallback callback, std::error_code& ec) {
+std::expected<EntryId, std::error_code> EventLoop::add_periodic(Duration period,
+                                                                TimerCallback callback) {
   if (period <= Duration::zero()) {
-    ec = std::make_error_code(std::errc::invalid_argument);
-    return {};
+    return std::unexpected(std::make_error_code(std::errc::invalid_argument));
   }
-  const EntryId id = add_timer(std::move(callback), ec);
-  if (ec) return {};
-  ec = arm_periodic(id, TimePoint{Clock::now()} + period, period);
-  if (ec) {
-    remove(id);
-    return {};
+  const auto id = add_timer(std::move(callback));
+  if (!id) return id;
+  if (const auto ec = arm_periodic(*id, TimePoint{Clock::now()} + period, period); ec) {
+    remove(*id);
+    return std::unexpected(ec);
   }
   return id;
 }
 
-EntryId EventLoop::add_periodic_read_after(Duration period, TimerCallback callback,
-                                           std::error_code& ec) {
-  const EntryId id = add_periodic(period, std::move(callback), ec);
-  if (!ec) lookup(id)->read_after = true;
+std::expected<EntryId, std::error_code> EventLoop::add_periodic_read_after(Duration period,
+                                                                           TimerCallback callback) {
+  const auto id = add_periodic(period, std::move(callback));
+  if (id) lookup(*id)->read_after = true;
   return id;
 }
 
@@ -202,13 +186,13 @@ std::uint64_t EventLoop::take_expirations(Entry& e) noexcept {
   return expirations;
 }
 
-EntryId EventLoop::add_oneshot(Duration delay, TimerCallback callback, std::error_code& ec) {
-  const EntryId id = add_timer(std::move(callback), ec);
-  if (ec) return {};
-  ec = arm_after(id, delay);
-  if (ec) {
-    remove(id);
-    return {};
+std::expected<EntryId, std::error_code> EventLoop::add_oneshot(Duration delay,
+                                                               TimerCallback callback) {
+  const auto id = add_timer(std::move(callback));
+  if (!id) return id;
+  if (const auto ec = arm_after(*id, delay); ec) {
+    remove(*id);
+    return std::unexpected(ec);
   }
   return id;
 }
@@ -273,7 +257,6 @@ TimerStats EventLoop::timer_stats(EntryId timer) const noexcept {
 
 std::error_code EventLoop::handle_signals(std::initializer_list<int> signals,
                                           SignalCallback callback) {
-  if (init_error_) return init_error_;
   if (!callback) return std::make_error_code(std::errc::invalid_argument);
   sigset_t added;
   sigemptyset(&added);
@@ -297,12 +280,12 @@ std::error_code EventLoop::handle_signals(std::initializer_list<int> signals,
   } else {
     const int fd = ::signalfd(-1, &handled_, SFD_NONBLOCK | SFD_CLOEXEC);
     if (fd < 0) return last_errno();
-    std::error_code ec;
-    signal_entry_ = make_entry(Kind::kSignal, fd, EPOLLIN, ec);
-    if (ec) {
+    const auto entry = make_entry(Kind::kSignal, fd, EPOLLIN);
+    if (!entry) {
       ::close(fd);
-      return ec;
+      return entry.error();
     }
+    signal_entry_ = *entry;
   }
   for (const int s : signals)
     signal_callbacks_[static_cast<std::size_t>(s)] = callback;
@@ -351,7 +334,6 @@ void EventLoop::release_zombies() noexcept {
 }
 
 std::error_code EventLoop::run() {
-  if (init_error_) return init_error_;
   while (!stop_requested()) {
     if (auto ec = run_once(Duration{-1}); ec) return ec;
   }
@@ -359,7 +341,6 @@ std::error_code EventLoop::run() {
 }
 
 std::error_code EventLoop::run_once(Duration timeout) {
-  if (init_error_) return init_error_;
   int timeout_ms = -1;
   if (timeout >= Duration::zero()) {
     // Round up so that a short timeout does not become a busy poll.

@@ -22,8 +22,9 @@
 //    when the loop is destroyed. stop_on_signals() makes SIGTERM/SIGINT end run() at once.
 //  - stop() may be called from any thread and from a signal handler; run() returns after the
 //    callback that is running (if any) finishes.
-//  - I/O errors are values: functions return std::error_code, or take `std::error_code& ec`
-//    when they also return a value (lely-core style).
+//  - I/O errors are values: functions that also return a value return
+//    std::expected<T, std::error_code>; the others return a bare std::error_code (lely-core
+//    style).
 #pragma once
 
 #include <signal.h>
@@ -34,8 +35,10 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <expected>
 #include <functional>
 #include <initializer_list>
+#include <memory>
 #include <system_error>
 #include <vector>
 
@@ -85,9 +88,9 @@ struct LoopCounters {
 
 class EventLoop {
  public:
-  /// Creates the epoll instance and the stop eventfd. On failure `ec` is set and the loop is
-  /// unusable (every call returns the error).
-  explicit EventLoop(std::error_code& ec);
+  /// Creates the epoll instance and the stop eventfd. On the heap: callbacks (stop_on_signals'
+  /// among them) keep the loop's address, so it never moves.
+  [[nodiscard]] static std::expected<std::unique_ptr<EventLoop>, std::error_code> create();
   ~EventLoop();
   EventLoop(const EventLoop&) = delete;
   EventLoop& operator=(const EventLoop&) = delete;
@@ -95,23 +98,24 @@ class EventLoop {
   // ---- descriptors ---------------------------------------------------------------------------
   /// Watches `fd` (not owned) for `events` (EPOLLIN, EPOLLOUT, …; level-triggered unless
   /// EPOLLET is given). EPOLLERR/EPOLLHUP are always reported.
-  EntryId add_fd(int fd, std::uint32_t events, FdCallback callback, std::error_code& ec);
+  std::expected<EntryId, std::error_code> add_fd(int fd, std::uint32_t events, FdCallback callback);
   std::error_code modify_fd(EntryId id, std::uint32_t events);
 
   // ---- timers --------------------------------------------------------------------------------
   /// A disarmed timer; arm it with arm_periodic / arm_at / arm_after.
-  EntryId add_timer(TimerCallback callback, std::error_code& ec);
+  std::expected<EntryId, std::error_code> add_timer(TimerCallback callback);
   /// Periodic timer with its first deadline one period from now.
-  EntryId add_periodic(Duration period, TimerCallback callback, std::error_code& ec);
+  std::expected<EntryId, std::error_code> add_periodic(Duration period, TimerCallback callback);
   /// The same, but the callback runs as soon as the timer is readable, before its expirations
   /// are read (it is called with 0): the loop reads them after the callback, unless the
   /// callback does with read_timer(). For a tick whose work must not wait for a system call.
-  EntryId add_periodic_read_after(Duration period, TimerCallback callback, std::error_code& ec);
+  std::expected<EntryId, std::error_code> add_periodic_read_after(Duration period,
+                                                                  TimerCallback callback);
   /// Reads a timer's expirations now (from its callback): their count (0: none pending), with
   /// TimerStats updated as a read by the loop would.
   std::uint64_t read_timer(EntryId timer) noexcept;
   /// One-shot timer firing once after `delay`; it stays registered (re-arm it with arm_after).
-  EntryId add_oneshot(Duration delay, TimerCallback callback, std::error_code& ec);
+  std::expected<EntryId, std::error_code> add_oneshot(Duration delay, TimerCallback callback);
 
   /// Deadlines first, first + period, … (absolute, CLOCK_MONOTONIC). period > 0.
   std::error_code arm_periodic(EntryId timer, TimePoint first, Duration period);
@@ -171,7 +175,8 @@ class EventLoop {
     bool read_done = false;               // read_timer() was called during the current callback
   };
 
-  EntryId make_entry(Kind kind, int fd, std::uint32_t events, std::error_code& ec);
+  EventLoop() = default;  // create() opens the descriptors
+  std::expected<EntryId, std::error_code> make_entry(Kind kind, int fd, std::uint32_t events);
   Entry* lookup(EntryId id) noexcept;
   [[nodiscard]] const Entry* lookup(EntryId id) const noexcept;
   void dispatch(const epoll_event& ev) noexcept;
@@ -181,7 +186,6 @@ class EventLoop {
   void release_zombies() noexcept;
 
   int epoll_fd_ = -1;
-  std::error_code init_error_;
   std::deque<Entry> entries_;    // index = low 32 bits of EntryId - 1; deque: stable references
   std::vector<int> free_slots_;  // reusable indices
   bool dispatching_ = false;

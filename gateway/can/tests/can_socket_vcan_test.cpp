@@ -22,7 +22,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <expected>
 #include <functional>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -94,9 +96,7 @@ class VcanInterface {
   }
   /// Without SIOCGIFINDEX: as root, a lookup of a missing name makes the kernel try to load a
   /// module of that name, which takes seconds in the guest.
-  static bool exists(const std::string& name) {
-    return query_link(name).has_value();
-  }
+  static bool exists(const std::string& name) { return query_link(name).has_value(); }
   VcanInterface(const VcanInterface&) = delete;
   VcanInterface& operator=(const VcanInterface&) = delete;
   [[nodiscard]] bool ok() const { return ok_; }
@@ -456,23 +456,17 @@ TEST(CanSocketVcan, FullQueueDoesNotSpinTheLoop) {
   VcanInterface vc("agwt6");
   REQUIRE_VCAN(vc);
   ASSERT_EQ(sh("tc qdisc add dev " + vc.name() + " root tbf rate 10kbit burst 100 limit 100"), 0);
-  std::error_code ec;
-  EventLoop loop(ec);
-  ASSERT_FALSE(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   CanSocket gw = open_or_fail(vc.name());
   std::uint64_t ticks = 0, full = 0;
-  loop.add_fd(
-      gw.fd(), EPOLLIN, [&](std::uint32_t) { (void)read_all(gw); }, ec);
-  ASSERT_FALSE(ec);
-  loop.add_periodic(
-      1ms,
-      [&](std::uint64_t) {
-        for (int i = 0; i < 10; ++i)
-          full += send_result(gw.send(counter_frame(0x190, 0))) == SendResult::kQueueFull;
-        if (++ticks == 100) loop.stop();
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  ASSERT_TRUE(loop.add_fd(gw.fd(), EPOLLIN, [&](std::uint32_t) { (void)read_all(gw); }));
+  ASSERT_TRUE(loop.add_periodic(1ms, [&](std::uint64_t) {
+    for (int i = 0; i < 10; ++i)
+      full += send_result(gw.send(counter_frame(0x190, 0))) == SendResult::kQueueFull;
+    if (++ticks == 100) loop.stop();
+  }));
   ASSERT_FALSE(loop.run());
   EXPECT_GT(full, 500u) << "the bucket lets ≈ 1 frame per 13 ms through";
   // Every wake-up is a timer tick (the socket never becomes readable: nobody sends to us).
@@ -486,55 +480,44 @@ TEST(CanSocketVcan, FullQueueDoesNotSpinTheLoop) {
 /// 2 ms timer, and a probe on the same interface receiving it.
 class LinkRig {
  public:
-  explicit LinkRig(const std::string& iface) : loop_(ec_) {
-    if (ec_) return;
+  explicit LinkRig(const std::string& iface) {
+    // Each step keeps its error in ec_ and the rest is skipped (the tests assert ec_ first).
+    const auto ok = [this](auto&& r) {
+      if (!r) ec_ = r.error();
+      return r.has_value();
+    };
+    auto loop = EventLoop::create();
+    if (!ok(loop)) return;
+    loop_ = std::move(*loop);
     auto monitor = InterfaceMonitor::open();
-    if (!monitor) {
-      ec_ = monitor.error();
-      return;
-    }
+    if (!ok(monitor)) return;
     monitor_ = std::move(*monitor);
     auto gw = CanSocket::open(iface, {});
-    if (!gw) {
-      ec_ = gw.error();
-      return;
-    }
+    if (!ok(gw)) return;
     gw_ = std::move(*gw);
     auto probe = CanProbe::open(iface);
-    if (!probe) {
-      ec_ = probe.error();
-      return;
-    }
+    if (!ok(probe)) return;
     probe_ = std::move(*probe);
-    loop_.add_fd(
-        monitor_.fd(), EPOLLIN, [this](std::uint32_t) { on_monitor(); }, ec_);
-    if (ec_) return;
-    loop_.add_fd(
-        gw_.fd(), EPOLLIN,
-        [this](std::uint32_t) {
+    if (!ok(loop_->add_fd(monitor_.fd(), EPOLLIN, [this](std::uint32_t) { on_monitor(); }))) return;
+    if (!ok(loop_->add_fd(gw_.fd(), EPOLLIN, [this](std::uint32_t) {
           (void)read_all(gw_);
           note_state();
-        },
-        ec_);
-    if (ec_) return;
-    loop_.add_fd(
-        probe_.socket().fd(), EPOLLIN, [this](std::uint32_t) { on_probe(); }, ec_);
-    if (ec_) return;
-    tick_ = loop_.add_periodic(
-        2ms, [this](std::uint64_t) { on_tick(); }, ec_);
-    if (ec_) return;
+        })))
+      return;
+    if (!ok(loop_->add_fd(probe_.socket().fd(), EPOLLIN, [this](std::uint32_t) { on_probe(); })))
+      return;
+    const auto tick = loop_->add_periodic(2ms, [this](std::uint64_t) { on_tick(); });
+    if (!ok(tick)) return;
+    tick_ = *tick;
     // Generous: the loop also runs the `ip` commands, which take 0.3–2 s each in a loaded guest.
-    loop_.add_oneshot(
-        60s,
-        [this](std::uint64_t) {
-          timed_out_ = true;
-          loop_.stop();
-        },
-        ec_);
+    (void)ok(loop_->add_oneshot(60s, [this](std::uint64_t) {
+      timed_out_ = true;
+      loop_->stop();
+    }));
   }
 
   std::error_code ec_;
-  EventLoop loop_;
+  std::unique_ptr<EventLoop> loop_;
   InterfaceMonitor monitor_;
   CanSocket gw_;
   CanProbe probe_;
@@ -629,9 +612,9 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
         rig.restored_ = SteadyClock::now();
       }
     }
-    if (rig.after_restore_ >= 20) rig.loop_.stop();
+    if (rig.after_restore_ >= 20) rig.loop_->stop();
   };
-  ASSERT_FALSE(rig.loop_.run());
+  ASSERT_FALSE(rig.loop_->run());
   ASSERT_FALSE(rig.timed_out_) << "no resume within 60 s; " << rig.describe();
   const CanCounters& c = rig.gw_.counters();
   EXPECT_EQ(rig.gw_.link_state(), LinkState::kUp);
@@ -673,9 +656,9 @@ TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
         rig.restored_ = SteadyClock::now();
       }
     }
-    if (rig.after_restore_ >= 20) rig.loop_.stop();
+    if (rig.after_restore_ >= 20) rig.loop_->stop();
   };
-  ASSERT_FALSE(rig.loop_.run());
+  ASSERT_FALSE(rig.loop_->run());
   ASSERT_FALSE(rig.timed_out_) << "no resume within 60 s; " << rig.describe();
   const CanCounters& c = rig.gw_.counters();
   EXPECT_EQ(rig.gw_.link_state(), LinkState::kUp);

@@ -63,15 +63,15 @@ std::expected<std::unique_ptr<SocketLink>, LinkFailure> SocketLink::open(
     return std::unexpected(LinkFailure{
         LinkFailure::Kind::kDown,
         fmt::format("CAN interface {} is down (ip link set {} up)", interface, interface)});
-  std::error_code ec;
-  auto loop = std::make_unique<loop::EventLoop>(ec);
-  if (ec)
+  auto loop = loop::EventLoop::create();
+  if (!loop)
     return std::unexpected(
-        LinkFailure{LinkFailure::Kind::kIo, fmt::format("event loop: {}", ec.message())});
-  std::unique_ptr<SocketLink> link(new SocketLink(std::move(socket), std::move(loop), options));
+        LinkFailure{LinkFailure::Kind::kIo, fmt::format("event loop: {}", loop.error().message())});
+  std::unique_ptr<SocketLink> link(new SocketLink(std::move(socket), std::move(*loop), options));
   SocketLink* self = link.get();
-  self->loop_->add_fd(
-      self->socket_.fd(), EPOLLIN, [](std::uint32_t) {}, ec);
+  std::error_code ec;
+  if (const auto r = self->loop_->add_fd(self->socket_.fd(), EPOLLIN, [](std::uint32_t) {}); !r)
+    ec = r.error();
   if (!ec && options.handle_signals)
     ec = self->loop_->handle_signals({SIGINT, SIGTERM},
                                      [self](int signo) { self->pending_signal_ = signo; });
@@ -131,11 +131,11 @@ void SocketLink::watch_input(bool want) {
   if (!input_watched_) {
     if (!want) return;
     input_watched_ = true;
-    std::error_code ec;
-    input_entry_ = loop_->add_fd(
-        STDIN_FILENO, EPOLLIN, [this](std::uint32_t) { input_ready_ = true; }, ec);
-    if (ec) input_always_ready_ = true;  // EPERM: a regular file or /dev/null, never blocks
-    input_enabled_ = !ec;
+    const auto entry =
+        loop_->add_fd(STDIN_FILENO, EPOLLIN, [this](std::uint32_t) { input_ready_ = true; });
+    input_entry_ = entry.value_or(loop::EntryId{});
+    if (!entry) input_always_ready_ = true;  // EPERM: a regular file or /dev/null, never blocks
+    input_enabled_ = entry.has_value();
     return;
   }
   // Level-triggered: typed-ahead input must not wake the loop while nobody asks for it.

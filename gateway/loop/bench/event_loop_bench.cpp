@@ -49,12 +49,12 @@ class Killer {
 };
 
 void BM_SigtermEndsEventLoop(benchmark::State& state) {
-  std::error_code ec;
-  EventLoop loop(ec);
-  if (ec || loop.stop_on_signals()) {
+  auto created = EventLoop::create();
+  if (!created || (*created)->stop_on_signals()) {
     state.SkipWithError("EventLoop setup failed");
     return;
   }
+  EventLoop& loop = **created;
   Killer killer;  // created after blocking: inherits the mask, never takes the signal itself
   for (auto _ : state) {
     loop.reset_stop();
@@ -96,12 +96,17 @@ BENCHMARK(BM_SigtermEndsPollingLoopBaseline)
     ->Iterations(50);
 
 void BM_TimerDispatch(benchmark::State& state) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
   std::uint64_t ticks = 0;
-  const auto t = loop.add_timer([&](std::uint64_t n) { ticks += n; }, ec);
+  const auto t = created ? (*created)->add_timer([&](std::uint64_t n) { ticks += n; })
+                         : std::unexpected(created.error());
+  if (!t) {
+    state.SkipWithError("EventLoop setup failed");
+    return;
+  }
+  EventLoop& loop = **created;
   for (auto _ : state) {
-    (void)loop.arm_after(t, std::chrono::nanoseconds(1));
+    (void)loop.arm_after(*t, std::chrono::nanoseconds(1));
     (void)loop.run_once(std::chrono::milliseconds(100));
   }
   benchmark::DoNotOptimize(ticks);

@@ -9,6 +9,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <expected>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -41,6 +42,12 @@ struct Pipe {
   }
 };
 
+/// The id of a registration; a failed one fails the test with its message.
+EntryId registered(const std::expected<EntryId, std::error_code>& r) {
+  EXPECT_TRUE(r) << r.error().message();
+  return r.value_or(EntryId{});
+}
+
 bool is_blocked(int signo) {
   sigset_t cur;
   pthread_sigmask(SIG_BLOCK, nullptr, &cur);
@@ -48,20 +55,16 @@ bool is_blocked(int signo) {
 }
 
 TEST(EventLoop, ReportsReadableDescriptorWithItsEvents) {
-  std::error_code ec;
-  EventLoop loop(ec);
-  ASSERT_FALSE(ec) << ec.message();
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe p;
   std::vector<std::uint32_t> seen;
   seen.reserve(8);
-  const EntryId id = loop.add_fd(
-      p.r, EPOLLIN,
-      [&](std::uint32_t ev) {
-        seen.push_back(ev);
-        p.drain();
-      },
-      ec);
-  ASSERT_FALSE(ec) << ec.message();
+  const EntryId id = registered(loop.add_fd(p.r, EPOLLIN, [&](std::uint32_t ev) {
+    seen.push_back(ev);
+    p.drain();
+  }));
   ASSERT_TRUE(id);
 
   ASSERT_FALSE(loop.run_once(0ms));
@@ -78,19 +81,15 @@ TEST(EventLoop, ReportsReadableDescriptorWithItsEvents) {
 }
 
 TEST(EventLoop, ReportsHangupOfTheWriter) {
-  std::error_code ec;
-  EventLoop loop(ec);
-  ASSERT_FALSE(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe p;
   std::uint32_t got = 0;
-  const EntryId id = loop.add_fd(
-      p.r, EPOLLIN,
-      [&](std::uint32_t ev) {
-        got = ev;
-        loop.stop();
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  const EntryId id = registered(loop.add_fd(p.r, EPOLLIN, [&](std::uint32_t ev) {
+    got = ev;
+    loop.stop();
+  }));
   ::close(p.w);
   p.w = -1;
   ASSERT_FALSE(loop.run());
@@ -99,17 +98,14 @@ TEST(EventLoop, ReportsHangupOfTheWriter) {
 }
 
 TEST(EventLoop, ModifyFdSwitchesToWritable) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe p;
   int writable = 0;
-  const EntryId id = loop.add_fd(
-      p.w, 0,
-      [&](std::uint32_t ev) {
-        if (ev & EPOLLOUT) ++writable;
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  const EntryId id = registered(loop.add_fd(p.w, 0, [&](std::uint32_t ev) {
+    if (ev & EPOLLOUT) ++writable;
+  }));
   ASSERT_FALSE(loop.run_once(0ms));
   EXPECT_EQ(writable, 0) << "no events requested";
   ASSERT_FALSE(loop.modify_fd(id, EPOLLOUT));
@@ -118,18 +114,15 @@ TEST(EventLoop, ModifyFdSwitchesToWritable) {
 }
 
 TEST(EventLoop, PeriodicTimerCountsEveryExpiration) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::uint64_t calls = 0, expirations = 0;
-  const EntryId t = loop.add_periodic(
-      1ms,
-      [&](std::uint64_t n) {
-        ++calls;
-        expirations += n;
-        if (calls == 5) loop.stop();
-      },
-      ec);
-  ASSERT_FALSE(ec) << ec.message();
+  const EntryId t = registered(loop.add_periodic(1ms, [&](std::uint64_t n) {
+    ++calls;
+    expirations += n;
+    if (calls == 5) loop.stop();
+  }));
   ASSERT_FALSE(loop.run());
   const TimerStats s = loop.timer_stats(t);
   EXPECT_EQ(calls, 5u);
@@ -141,13 +134,13 @@ TEST(EventLoop, PeriodicTimerCountsEveryExpiration) {
 }
 
 TEST(EventLoop, LateWakeupIsOneCallbackWithTheMissedTicksCounted) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::vector<std::uint64_t> calls;
   calls.reserve(4);
-  const EntryId t = loop.add_periodic(
-      1ms, [&](std::uint64_t n) { calls.push_back(n); }, ec);
-  ASSERT_FALSE(ec);
+  const EntryId t =
+      registered(loop.add_periodic(1ms, [&](std::uint64_t n) { calls.push_back(n); }));
   // The loop does not run for ≥ 20 ms: at least 19 deadlines (1 ms apart, first at +1 ms) pass.
   std::this_thread::sleep_for(20ms);
   ASSERT_FALSE(loop.run_once(0ms));
@@ -160,15 +153,13 @@ TEST(EventLoop, LateWakeupIsOneCallbackWithTheMissedTicksCounted) {
 }
 
 TEST(EventLoop, PeriodicDeadlinesAreAbsolute) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::uint64_t first_call = 0;
-  const EntryId t = loop.add_timer(
-      [&](std::uint64_t n) {
-        if (first_call == 0) first_call = n;
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  const EntryId t = registered(loop.add_timer([&](std::uint64_t n) {
+    if (first_call == 0) first_call = n;
+  }));
   // A grid that started 10 periods ago has 11 deadlines (t0, t0+1ms, … t0+10ms) behind it: the
   // first callback reports all of them — the grid is anchored at `first`, not at arming time.
   ASSERT_FALSE(loop.arm_periodic(t, TimePoint{Clock::now()} - 10ms, 1ms));
@@ -177,14 +168,14 @@ TEST(EventLoop, PeriodicDeadlinesAreAbsolute) {
 }
 
 TEST(EventLoop, TimerKnowsTheDeadlineOfItsLatestExpiration) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::vector<std::pair<std::uint64_t, TimePoint>> calls;
   calls.reserve(4);
   EntryId t;
-  t = loop.add_timer(
-      [&](std::uint64_t n) { calls.emplace_back(n, loop.timer_stats(t).last_deadline); }, ec);
-  ASSERT_FALSE(ec);
+  t = registered(loop.add_timer(
+      [&](std::uint64_t n) { calls.emplace_back(n, loop.timer_stats(t).last_deadline); }));
   const TimePoint first = TimePoint{Clock::now()} + 2ms;
   ASSERT_FALSE(loop.arm_periodic(t, first, 3ms));
   ASSERT_FALSE(loop.run_once(1s));
@@ -207,22 +198,19 @@ TEST(EventLoop, TimerKnowsTheDeadlineOfItsLatestExpiration) {
 }
 
 TEST(EventLoop, ReadAfterTimerRunsItsCallbackBeforeTheRead) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::vector<std::pair<std::uint64_t, std::uint64_t>> seen;  // (argument, reads so far)
   seen.reserve(4);
   EntryId t;
   bool read_in_callback = false;
-  t = loop.add_periodic_read_after(
-      1ms,
-      [&](std::uint64_t n) {
-        seen.emplace_back(n, loop.counters().fd_reads);
-        if (read_in_callback) {
-          EXPECT_GE(loop.read_timer(t), 1u);
-        }
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  t = registered(loop.add_periodic_read_after(1ms, [&](std::uint64_t n) {
+    seen.emplace_back(n, loop.counters().fd_reads);
+    if (read_in_callback) {
+      EXPECT_GE(loop.read_timer(t), 1u);
+    }
+  }));
   std::this_thread::sleep_for(5ms);  // several expirations pending
   const LoopCounters c0 = loop.counters();
   ASSERT_FALSE(loop.run_once(1s));
@@ -245,21 +233,18 @@ TEST(EventLoop, ReadAfterTimerRunsItsCallbackBeforeTheRead) {
 }
 
 TEST(EventLoop, NowIsReadOncePerWakeupAndSharedByItsCallbacks) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe a, b;
   std::vector<TimePoint> seen;
   seen.reserve(8);
   for (Pipe* p : {&a, &b}) {
-    loop.add_fd(
-        p->r, EPOLLIN,
-        [&, p](std::uint32_t) {
-          p->drain();
-          seen.push_back(loop.now());
-          seen.push_back(loop.now());
-        },
-        ec);
-    ASSERT_FALSE(ec);
+    ASSERT_TRUE(loop.add_fd(p->r, EPOLLIN, [&, p](std::uint32_t) {
+      p->drain();
+      seen.push_back(loop.now());
+      seen.push_back(loop.now());
+    }));
   }
   a.put();
   b.put();
@@ -277,21 +262,16 @@ TEST(EventLoop, NowIsReadOncePerWakeupAndSharedByItsCallbacks) {
 }
 
 TEST(EventLoop, OneShotFiresOnceAndBeforeALaterOne) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::vector<char> order;
   order.reserve(4);
-  const EntryId a = loop.add_oneshot(
-      1ms, [&](std::uint64_t) { order.push_back('a'); }, ec);
-  ASSERT_FALSE(ec);
-  const EntryId b = loop.add_oneshot(
-      50ms,
-      [&](std::uint64_t) {
-        order.push_back('b');
-        loop.stop();
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  const EntryId a = registered(loop.add_oneshot(1ms, [&](std::uint64_t) { order.push_back('a'); }));
+  const EntryId b = registered(loop.add_oneshot(50ms, [&](std::uint64_t) {
+    order.push_back('b');
+    loop.stop();
+  }));
   ASSERT_FALSE(loop.run());
   ASSERT_EQ(order.size(), 2u);
   EXPECT_EQ(order[0], 'a');
@@ -301,66 +281,53 @@ TEST(EventLoop, OneShotFiresOnceAndBeforeALaterOne) {
 }
 
 TEST(EventLoop, OneShotCanBeReArmedFromItsCallback) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   int calls = 0;
   EntryId t;
-  t = loop.add_oneshot(
-      1ms,
-      [&](std::uint64_t) {
-        if (++calls == 3) {
-          loop.stop();
-        } else {
-          (void)loop.arm_after(t, 1ms);
-        }
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  t = registered(loop.add_oneshot(1ms, [&](std::uint64_t) {
+    if (++calls == 3) {
+      loop.stop();
+    } else {
+      (void)loop.arm_after(t, 1ms);
+    }
+  }));
   ASSERT_FALSE(loop.run());
   EXPECT_EQ(calls, 3);
   EXPECT_EQ(loop.timer_stats(t).missed, 0u);
 }
 
 TEST(EventLoop, DisarmedTimerDoesNotFire) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   int fired = 0;
-  const EntryId t = loop.add_oneshot(
-      1ms, [&](std::uint64_t) { ++fired; }, ec);
-  ASSERT_FALSE(ec);
+  const EntryId t = registered(loop.add_oneshot(1ms, [&](std::uint64_t) { ++fired; }));
   ASSERT_FALSE(loop.disarm(t));
-  const EntryId end = loop.add_oneshot(
-      20ms, [&](std::uint64_t) { loop.stop(); }, ec);
-  ASSERT_FALSE(ec);
+  const EntryId end = registered(loop.add_oneshot(20ms, [&](std::uint64_t) { loop.stop(); }));
   ASSERT_FALSE(loop.run());
   EXPECT_EQ(fired, 0);
   EXPECT_EQ(loop.timer_stats(end).callbacks, 1u);
 }
 
 TEST(EventLoop, EventOfAnEntryRemovedInTheSameWakeupIsDiscarded) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe p1, p2;
   p1.put();
   p2.put();  // both ready before the wait: one wake-up reports both
   int calls = 0;
   EntryId id1, id2;
-  id1 = loop.add_fd(
-      p1.r, EPOLLIN,
-      [&](std::uint32_t) {
-        ++calls;
-        (void)loop.remove(id2);
-      },
-      ec);
-  ASSERT_FALSE(ec);
-  id2 = loop.add_fd(
-      p2.r, EPOLLIN,
-      [&](std::uint32_t) {
-        ++calls;
-        (void)loop.remove(id1);
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  id1 = registered(loop.add_fd(p1.r, EPOLLIN, [&](std::uint32_t) {
+    ++calls;
+    (void)loop.remove(id2);
+  }));
+  id2 = registered(loop.add_fd(p2.r, EPOLLIN, [&](std::uint32_t) {
+    ++calls;
+    (void)loop.remove(id1);
+  }));
   ASSERT_FALSE(loop.run_once(1s));
   EXPECT_EQ(calls, 1) << "whichever ran first removed the other";
   EXPECT_EQ(loop.counters().stale_events, 1u);
@@ -369,27 +336,22 @@ TEST(EventLoop, EventOfAnEntryRemovedInTheSameWakeupIsDiscarded) {
 }
 
 TEST(EventLoop, CallbackMayRemoveItselfAndSlotsAreReused) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe p;
   p.put();
   int calls = 0;
   EntryId self;
-  self = loop.add_fd(
-      p.r, EPOLLIN,
-      [&](std::uint32_t) {
-        ++calls;
-        EXPECT_FALSE(loop.remove(self));
-      },
-      ec);
-  ASSERT_FALSE(ec);
+  self = registered(loop.add_fd(p.r, EPOLLIN, [&](std::uint32_t) {
+    ++calls;
+    EXPECT_FALSE(loop.remove(self));
+  }));
   ASSERT_FALSE(loop.run_once(1s));
   ASSERT_FALSE(loop.run_once(0ms));
   EXPECT_EQ(calls, 1) << "still readable, but removed";
   EXPECT_TRUE(loop.remove(self)) << "a removed id is stale";
-  const EntryId again = loop.add_fd(
-      p.r, EPOLLIN, [&](std::uint32_t) { ++calls; }, ec);
-  ASSERT_FALSE(ec);
+  const EntryId again = registered(loop.add_fd(p.r, EPOLLIN, [&](std::uint32_t) { ++calls; }));
   EXPECT_NE(again, self) << "reused slot, new generation";
   // The old id names the same slot: it must not reach the new entry.
   EXPECT_EQ(loop.remove(self), std::errc::invalid_argument) << "stale id removed the new entry";
@@ -401,8 +363,9 @@ TEST(EventLoop, CallbackMayRemoveItselfAndSlotsAreReused) {
 TEST(EventLoop, StopOnSigtermEndsRunAndRestoresTheMask) {
   ASSERT_FALSE(is_blocked(SIGTERM));
   {
-    std::error_code ec;
-    EventLoop loop(ec);
+    auto created = EventLoop::create();
+    ASSERT_TRUE(created) << created.error().message();
+    EventLoop& loop = **created;
     ASSERT_FALSE(loop.stop_on_signals());
     EXPECT_TRUE(is_blocked(SIGTERM));
     EXPECT_TRUE(is_blocked(SIGINT));
@@ -422,8 +385,9 @@ TEST(EventLoop, StopOnSigtermEndsRunAndRestoresTheMask) {
 }
 
 TEST(EventLoop, SigintAlsoStops) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   ASSERT_FALSE(loop.stop_on_signals());
   ASSERT_EQ(::raise(SIGINT), 0);
   ASSERT_FALSE(loop.run());
@@ -431,8 +395,9 @@ TEST(EventLoop, SigintAlsoStops) {
 }
 
 TEST(EventLoop, CustomSignalCallbackSeesEverySignal) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::vector<int> got;
   got.reserve(4);
   ASSERT_FALSE(loop.handle_signals({SIGUSR1, SIGUSR2}, [&](int s) { got.push_back(s); }));
@@ -447,8 +412,9 @@ TEST(EventLoop, CustomSignalCallbackSeesEverySignal) {
 }
 
 TEST(EventLoop, StopFromAnotherThreadWakesABlockedRun) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   std::thread stopper([&] {
     std::this_thread::sleep_for(10ms);
     loop.stop();
@@ -459,83 +425,70 @@ TEST(EventLoop, StopFromAnotherThreadWakesABlockedRun) {
 }
 
 TEST(EventLoop, StopBeforeRunReturnsAtOnceAndResetAllowsAnotherRun) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   int ticks = 0;
-  loop.add_periodic(
-      1ms, [&](std::uint64_t) { ++ticks; }, ec);
-  ASSERT_FALSE(ec);
+  ASSERT_TRUE(loop.add_periodic(1ms, [&](std::uint64_t) { ++ticks; }));
   loop.stop();
   ASSERT_FALSE(loop.run());
   EXPECT_EQ(ticks, 0);
   loop.reset_stop();
-  loop.add_oneshot(
-      5ms, [&](std::uint64_t) { loop.stop(); }, ec);
-  ASSERT_FALSE(ec);
+  ASSERT_TRUE(loop.add_oneshot(5ms, [&](std::uint64_t) { loop.stop(); }));
   ASSERT_FALSE(loop.run());
   EXPECT_GE(ticks, 1);
 }
 
 TEST(EventLoop, ErrorsAreValues) {
-  std::error_code ec;
-  EventLoop loop(ec);
-  ASSERT_FALSE(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
 
-  EXPECT_FALSE(loop.add_fd(
-      -1, EPOLLIN, [](std::uint32_t) {}, ec));
-  EXPECT_EQ(ec, std::errc::invalid_argument);
+  const auto negative = loop.add_fd(-1, EPOLLIN, [](std::uint32_t) {});
+  ASSERT_FALSE(negative);
+  EXPECT_EQ(negative.error(), std::errc::invalid_argument);
 
   // A regular file cannot be watched by epoll.
   const int file = ::open("/proc/self/stat", O_RDONLY | O_CLOEXEC);
   ASSERT_GE(file, 0);
-  EXPECT_FALSE(loop.add_fd(
-      file, EPOLLIN, [](std::uint32_t) {}, ec));
-  EXPECT_EQ(ec, std::errc::operation_not_permitted);
+  const auto regular = loop.add_fd(file, EPOLLIN, [](std::uint32_t) {});
+  ASSERT_FALSE(regular);
+  EXPECT_EQ(regular.error(), std::errc::operation_not_permitted);
   ::close(file);
 
-  EXPECT_FALSE(loop.add_fd(0, EPOLLIN, nullptr, ec)) << "a callback is required";
-  EXPECT_EQ(ec, std::errc::invalid_argument);
+  const auto no_callback = loop.add_fd(0, EPOLLIN, nullptr);
+  ASSERT_FALSE(no_callback) << "a callback is required";
+  EXPECT_EQ(no_callback.error(), std::errc::invalid_argument);
 
   EXPECT_EQ(loop.remove(EntryId{12345}), std::errc::invalid_argument);
   EXPECT_EQ(loop.remove(EntryId{}), std::errc::invalid_argument);
 
   Pipe p;
-  const EntryId fd_id = loop.add_fd(
-      p.r, EPOLLIN, [](std::uint32_t) {}, ec);
-  ASSERT_FALSE(ec);
+  const EntryId fd_id = registered(loop.add_fd(p.r, EPOLLIN, [](std::uint32_t) {}));
   EXPECT_EQ(loop.arm_after(fd_id, 1ms), std::errc::invalid_argument) << "not a timer";
-  EXPECT_FALSE(loop.add_periodic(
-      0ms, [](std::uint64_t) {}, ec));
-  EXPECT_EQ(ec, std::errc::invalid_argument);
+  const auto zero_period = loop.add_periodic(0ms, [](std::uint64_t) {});
+  ASSERT_FALSE(zero_period);
+  EXPECT_EQ(zero_period.error(), std::errc::invalid_argument);
   EXPECT_EQ(loop.handle_signals({SIGKILL}, [](int) {}), std::errc::invalid_argument);
   EXPECT_EQ(loop.timer_stats(fd_id).callbacks, 0u);
 }
 
 TEST(EventLoop, DispatchDoesNotAllocate) {
-  std::error_code ec;
-  EventLoop loop(ec);
+  auto created = EventLoop::create();
+  ASSERT_TRUE(created) << created.error().message();
+  EventLoop& loop = **created;
   Pipe p;
   std::uint64_t fd_calls = 0, ticks = 0;
-  loop.add_fd(
-      p.r, EPOLLIN,
-      [&](std::uint32_t) {
-        ++fd_calls;
-        p.drain();
-      },
-      ec);
-  ASSERT_FALSE(ec);
-  const EntryId t = loop.add_periodic(
-      1ms,
-      [&](std::uint64_t) {
-        ++ticks;
-        [[maybe_unused]] const auto w = ::write(p.w, "x", 1);
-        if (ticks == 50) loop.stop();
-      },
-      ec);
-  ASSERT_FALSE(ec);
-  const EntryId once = loop.add_oneshot(
-      2ms, [&](std::uint64_t) {}, ec);
-  ASSERT_FALSE(ec);
+  ASSERT_TRUE(loop.add_fd(p.r, EPOLLIN, [&](std::uint32_t) {
+    ++fd_calls;
+    p.drain();
+  }));
+  const EntryId t = registered(loop.add_periodic(1ms, [&](std::uint64_t) {
+    ++ticks;
+    [[maybe_unused]] const auto w = ::write(p.w, "x", 1);
+    if (ticks == 50) loop.stop();
+  }));
+  const EntryId once = registered(loop.add_oneshot(2ms, [&](std::uint64_t) {}));
   ASSERT_FALSE(loop.handle_signals({SIGUSR1}, [&](int) {}));
   ASSERT_EQ(::raise(SIGUSR1), 0);
 
