@@ -460,11 +460,10 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
       p->source = std::make_unique<hw::HwSource>(c.hw);
       break;
   }
-  {
-    std::string what;
-    if (const std::error_code e = p->source->start(what))
-      return std::unexpected(
-          fmt::format("source {}: {}", p->source->name(), what.empty() ? e.message() : what));
+  if (const auto started = p->source->start(); !started) {
+    const SourceError& e = started.error();
+    return std::unexpected(fmt::format("source {}: {}", p->source->name(),
+                                       e.message.empty() ? e.code.message() : e.message));
   }
 
   // ---- persistence

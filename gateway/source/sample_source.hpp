@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <expected>
 #include <span>
+#include <string>
 #include <string_view>
 #include <system_error>
 #include <type_traits>
@@ -37,6 +38,14 @@ enum class SourceErrc : int {
   return {static_cast<int>(e), source_category()};
 }
 
+/// Why start() failed: the code (SourceErrc, errno, or a device's own, e.g. hw::HwErrc) and the
+/// message the user sees, naming what is missing (path, device, line); empty when the code's
+/// message says it all.
+struct SourceError {
+  std::error_code code;
+  std::string message;
+};
+
 /// Monotonic counters every source keeps (never reset while running).
 struct SourceCounters {
   std::uint64_t samples = 0;      ///< samples delivered
@@ -56,8 +65,8 @@ class SampleSource {
   /// Short name for logs, e.g. "sim:app-note", "replay:/var/lib/x.csv", "hw:iio:device0".
   [[nodiscard]] virtual std::string_view name() const noexcept = 0;
 
-  /// Opens devices / files. Errors are final for start-up; `what` describes the failure.
-  virtual std::error_code start(std::string& what) = 0;
+  /// Opens devices / files. Errors are final for start-up.
+  virtual std::expected<void, SourceError> start() = 0;
 
   /// Releases resources; safe to call twice.
   virtual void stop() noexcept = 0;

@@ -21,6 +21,7 @@
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "gateway/security/security_session.hpp"
 #include "gateway/source/sim/sim_source.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 #include "gateway/store/calibration_store.hpp"
 
 namespace agw::gateway {
@@ -54,8 +55,7 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   auto scenario = calib::sim::named_scenario("demo");
   ASSERT_TRUE(scenario);
   SimSource source(*scenario);
-  std::string what;
-  ASSERT_FALSE(source.start(what)) << what;
+  ASSERT_TRUE(started(source.start()));
 
   test::RecordingTransmitter tx;
   tx.record = false;

@@ -10,6 +10,7 @@
 #include "calib/sim/scenarios.hpp"
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "gateway/source/sim/sim_source.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 #include "protocol/e2e.hpp"
 
 namespace agw::gateway {
@@ -211,8 +212,7 @@ TEST(Pipeline, DiagnosticFlagsAreLatchedBetweenDiagnosticsFrames) {
   sc->faults[0].start_s = 0.520;
   sc->faults[0].end_s = 0.525;
   SimSource source(*sc);
-  std::string what;
-  ASSERT_FALSE(source.start(what)) << what;
+  ASSERT_TRUE(started(source.start()));
   Rig rig(source);
   rig.run(0, 1000);
   const auto& dc = rig.frames.diagnostics_codec();
@@ -233,8 +233,7 @@ TEST(Pipeline, FaultScenarioGivesFaultStatusAndTheFlag) {
   auto sc = calib::sim::named_scenario("fault-stuck-signal");  // frozen outputs in [2, 4) s
   ASSERT_TRUE(sc.has_value());
   SimSource source(*sc);
-  std::string what;
-  ASSERT_FALSE(source.start(what)) << what;
+  ASSERT_TRUE(started(source.start()));
   Rig rig(source);
   rig.run(0, 3000);
   const auto& ac = rig.frames.angle_data_codec();
@@ -280,7 +279,7 @@ TEST(Pipeline, EndOfStreamIsReported) {
   class Ending final : public SampleSource {
    public:
     std::string_view name() const noexcept override { return "ending"; }
-    std::error_code start(std::string&) override { return {}; }
+    std::expected<void, SourceError> start() override { return {}; }
     void stop() noexcept override {}
     std::expected<std::size_t, std::error_code> read(std::span<calib::Sample>,
                                                      std::int64_t) noexcept override {

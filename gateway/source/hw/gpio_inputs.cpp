@@ -17,27 +17,28 @@ void GpioInputs::reset(std::size_t edge_queue_capacity) {
   timeline_ = EdgeTimeline(edge_queue_capacity);
 }
 
-std::error_code GpioInputs::open(GpioChip& chip, const HwSourceConfig& cfg, std::string& what) {
+std::expected<void, SourceError> GpioInputs::open(GpioChip& chip, const HwSourceConfig& cfg) {
   const std::array<const GpioLineConfig*, 2> q = {&cfg.q0, &cfg.q1};
   for (std::size_t i = 0; i < 2; ++i) {
     if (!q[i]->used()) continue;
     const LineRequest req = q[i]->request();
     std::expected<bool, std::error_code> v;
     if (cfg.latch_mode == LatchMode::kEdges) {
-      auto line = chip.request_edges(req, what);
-      if (!line) return line.error();
+      auto line = chip.request_edges(req);
+      if (!line) return std::unexpected(std::move(line.error()));
       edges_[i] = std::move(*line);
       v = edges_[i]->value();
     } else {
-      auto line = chip.request_input(req, what);
-      if (!line) return line.error();
+      auto line = chip.request_input(req);
+      if (!line) return std::unexpected(std::move(line.error()));
       levels_[i] = std::move(*line);
       v = levels_[i]->value();
     }
     if (!v) {
-      what = fmt::format("reading Q{} (GPIO line {} of {}) failed: {}", i, req.offset, chip.name(),
-                         std::strerror(v.error().value()));
-      return HwErrc::kGpioUnavailable;
+      return std::unexpected(
+          SourceError{make_error_code(HwErrc::kGpioUnavailable),
+                      fmt::format("reading Q{} (GPIO line {} of {}) failed: {}", i, req.offset,
+                                  chip.name(), std::strerror(v.error().value()))});
     }
     state_[i] = *v;
   }

@@ -41,7 +41,7 @@ class GpioInputs {
   /// Empty edge buffers for a start (allocates).
   void reset(std::size_t edge_queue_capacity);
   /// Requests Q0/Q1 as cfg.latch_mode says, and reads their states.
-  std::error_code open(GpioChip& chip, const HwSourceConfig& cfg, std::string& what);
+  std::expected<void, SourceError> open(GpioChip& chip, const HwSourceConfig& cfg);
   void close() noexcept;
   /// Adds the edge lines' descriptors to `poll`.
   void watch(PollSet& poll) const noexcept;

@@ -20,6 +20,8 @@
 #include <string_view>
 #include <system_error>
 
+#include "gateway/source/sample_source.hpp"
+
 namespace agw::gateway::hw {
 
 struct LineEdge {
@@ -64,7 +66,7 @@ class LineOutput {
   virtual std::error_code set(bool value) noexcept = 0;
 };
 
-/// One GPIO chip. `what` receives a message naming the chip and line on failure.
+/// One GPIO chip. A failed request's SourceError names the chip and the line.
 class GpioChip {
  public:
   virtual ~GpioChip() = default;
@@ -73,12 +75,12 @@ class GpioChip {
   GpioChip& operator=(const GpioChip&) = delete;
 
   [[nodiscard]] virtual std::string_view name() const noexcept = 0;
-  virtual std::expected<std::unique_ptr<LineReader>, std::error_code> request_input(
-      const LineRequest& req, std::string& what) = 0;
-  virtual std::expected<std::unique_ptr<EdgeEventSource>, std::error_code> request_edges(
-      const LineRequest& req, std::string& what) = 0;
-  virtual std::expected<std::unique_ptr<LineOutput>, std::error_code> request_output(
-      const LineRequest& req, bool initial, std::string& what) = 0;
+  virtual std::expected<std::unique_ptr<LineReader>, SourceError> request_input(
+      const LineRequest& req) = 0;
+  virtual std::expected<std::unique_ptr<EdgeEventSource>, SourceError> request_edges(
+      const LineRequest& req) = 0;
+  virtual std::expected<std::unique_ptr<LineOutput>, SourceError> request_output(
+      const LineRequest& req, bool initial) = 0;
 };
 
 }  // namespace agw::gateway::hw

@@ -134,62 +134,63 @@ class GpiodChip final : public GpioChip {
 
   [[nodiscard]] std::string_view name() const noexcept override { return name_; }
 
-  std::expected<std::unique_ptr<LineReader>, std::error_code> request_input(
-      const LineRequest& req, std::string& what) override {
-    auto line = get_line(req, what);
+  std::expected<std::unique_ptr<LineReader>, SourceError> request_input(
+      const LineRequest& req) override {
+    auto line = get_line(req);
     if (!line) return std::unexpected(line.error());
     if (gpiod_line_request_input_flags(*line, req.consumer, request_flags(req)) < 0) {
-      return fail(req, "as input", errno, what);
+      return fail(req, "as input", errno);
     }
     return std::make_unique<GpiodInput>(chip_, *line);
   }
 
-  std::expected<std::unique_ptr<EdgeEventSource>, std::error_code> request_edges(
-      const LineRequest& req, std::string& what) override {
-    auto line = get_line(req, what);
+  std::expected<std::unique_ptr<EdgeEventSource>, SourceError> request_edges(
+      const LineRequest& req) override {
+    auto line = get_line(req);
     if (!line) return std::unexpected(line.error());
     if (gpiod_line_request_both_edges_events_flags(*line, req.consumer, request_flags(req)) < 0) {
-      return fail(req, "for edge events", errno, what);
+      return fail(req, "for edge events", errno);
     }
     const int fd = gpiod_line_event_get_fd(*line);
     const int fl = fd >= 0 ? ::fcntl(fd, F_GETFL) : -1;
     if (fl < 0 || ::fcntl(fd, F_SETFL, fl | O_NONBLOCK) < 0) {
       const int e = errno;
       gpiod_line_release(*line);
-      return fail(req, "for non-blocking events", e, what);
+      return fail(req, "for non-blocking events", e);
     }
     return std::make_unique<GpiodEdges>(chip_, *line, fd);
   }
 
-  std::expected<std::unique_ptr<LineOutput>, std::error_code> request_output(
-      const LineRequest& req, bool initial, std::string& what) override {
-    auto line = get_line(req, what);
+  std::expected<std::unique_ptr<LineOutput>, SourceError> request_output(const LineRequest& req,
+                                                                         bool initial) override {
+    auto line = get_line(req);
     if (!line) return std::unexpected(line.error());
     if (gpiod_line_request_output_flags(*line, req.consumer, request_flags(req), initial ? 1 : 0) <
         0) {
-      return fail(req, "as output", errno, what);
+      return fail(req, "as output", errno);
     }
     return std::make_unique<GpiodOutput>(chip_, *line);
   }
 
  private:
-  std::expected<gpiod_line*, std::error_code> get_line(const LineRequest& req, std::string& what) {
+  std::expected<gpiod_line*, SourceError> get_line(const LineRequest& req) {
     gpiod_line* line = gpiod_chip_get_line(chip_.get(), req.offset);
     if (line == nullptr) {
       const int e = errno;
-      what = fmt::format("GPIO line {} of {} does not exist ({} has {} lines): {}", req.offset,
-                         name_, name_, gpiod_chip_num_lines(chip_.get()), std::strerror(e));
-      return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+      return std::unexpected(SourceError{
+          make_error_code(HwErrc::kGpioUnavailable),
+          fmt::format("GPIO line {} of {} does not exist ({} has {} lines): {}", req.offset, name_,
+                      name_, gpiod_chip_num_lines(chip_.get()), std::strerror(e))});
     }
     return line;
   }
 
-  std::unexpected<std::error_code> fail(const LineRequest& req, std::string_view how, int e,
-                                        std::string& what) {
-    what = fmt::format("GPIO line {} of {} cannot be requested {}: {}{}", req.offset, name_, how,
-                       std::strerror(e),
-                       e == EBUSY ? " (used by another process or driver: see gpioinfo)" : "");
-    return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+  std::unexpected<SourceError> fail(const LineRequest& req, std::string_view how, int e) {
+    return std::unexpected(SourceError{
+        make_error_code(HwErrc::kGpioUnavailable),
+        fmt::format("GPIO line {} of {} cannot be requested {}: {}{}", req.offset, name_, how,
+                    std::strerror(e),
+                    e == EBUSY ? " (used by another process or driver: see gpioinfo)" : "")});
   }
 
   ChipHandle chip_;
@@ -202,11 +203,10 @@ bool all_digits(std::string_view s) noexcept {
 
 }  // namespace
 
-std::expected<std::unique_ptr<GpioChip>, std::error_code> open_gpiod_chip(std::string_view chip,
-                                                                          std::string& what) {
+std::expected<std::unique_ptr<GpioChip>, SourceError> open_gpiod_chip(std::string_view chip) {
   if (chip.empty()) {
-    what = "GPIO chip not configured (empty name)";
-    return std::unexpected(make_error_code(HwErrc::kConfigInvalid));
+    return std::unexpected(SourceError{make_error_code(HwErrc::kConfigInvalid),
+                                       "GPIO chip not configured (empty name)"});
   }
   // Resolve to a path so the message names the device node the user must check.
   std::string path;
@@ -224,11 +224,12 @@ std::expected<std::unique_ptr<GpioChip>, std::error_code> open_gpiod_chip(std::s
     raw = gpiod_chip_open_by_label(std::string(chip).c_str());  // a label, e.g. "pinctrl-bcm2711"
   }
   if (raw == nullptr) {
-    what = fmt::format("GPIO chip {} cannot be opened: {}{}", path, std::strerror(e),
-                       e == ENOENT   ? " (no such GPIO chip; list them with gpiodetect)"
-                       : e == EACCES ? " (permission: add the service user to the gpio group)"
-                                     : "");
-    return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+    return std::unexpected(SourceError{
+        make_error_code(HwErrc::kGpioUnavailable),
+        fmt::format("GPIO chip {} cannot be opened: {}{}", path, std::strerror(e),
+                    e == ENOENT   ? " (no such GPIO chip; list them with gpiodetect)"
+                    : e == EACCES ? " (permission: add the service user to the gpio group)"
+                                  : "")});
   }
   ChipHandle handle(raw, ChipCloser{});
   std::string name = gpiod_chip_name(raw) != nullptr ? gpiod_chip_name(raw) : path;

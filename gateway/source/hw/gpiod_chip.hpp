@@ -18,9 +18,9 @@
 namespace agw::gateway::hw {
 
 /// Opens a chip by path ("/dev/gpiochip0"), name ("gpiochip0"), number ("0") or label
-/// (gpiod_chip_open_lookup). On failure `what` names the chip and the reason, e.g.
+/// (gpiod_chip_open_lookup). A failure's message names the chip and the reason, e.g.
 /// "GPIO chip /dev/gpiochip0 cannot be opened: No such file or directory".
-[[nodiscard]] std::expected<std::unique_ptr<GpioChip>, std::error_code> open_gpiod_chip(
-    std::string_view chip, std::string& what);
+[[nodiscard]] std::expected<std::unique_ptr<GpioChip>, SourceError> open_gpiod_chip(
+    std::string_view chip);
 
 }  // namespace agw::gateway::hw

@@ -56,15 +56,15 @@ TurnsState HwSource::turns_state() const noexcept {
 
 // ---------------------------------------------------------------------------- start / stop
 
-std::error_code HwSource::start(std::string& what) {
+std::expected<void, SourceError> HwSource::start() {
   stop();
   if (auto e = validate_config(cfg_); !e.empty()) {
-    what = "hw: config: " + e;
-    return HwErrc::kConfigInvalid;
+    return std::unexpected(
+        SourceError{make_error_code(HwErrc::kConfigInvalid), "hw: config: " + e});
   }
-  if (auto ec = iio_.open(cfg_, &what)) {
+  if (auto opened = iio_.open(cfg_); !opened) {
     stop();
-    return ec;
+    return opened;
   }
   name_ = fmt::format("hw:{}", iio_.dir_name());
   const std::size_t rec = std::max<std::size_t>(iio_.record_bytes(), 1);
@@ -73,14 +73,14 @@ std::error_code HwSource::start(std::string& what) {
   turns_.reset();
   rem_ = 0;
 
-  if (auto ec = open_gpio(what)) {
-    what = "hw: " + what;
+  if (auto opened = open_gpio(); !opened) {
+    opened.error().message = "hw: " + opened.error().message;
     stop();
-    return ec;
+    return opened;
   }
-  if (auto ec = open_loop_fds(what)) {
+  if (auto opened = open_loop_fds(); !opened) {
     stop();
-    return ec;
+    return opened;
   }
   poll_.add(iio_.fd());
 
@@ -96,30 +96,30 @@ std::error_code HwSource::start(std::string& what) {
   return {};
 }
 
-std::error_code HwSource::open_gpio(std::string& what) {
+std::expected<void, SourceError> HwSource::open_gpio() {
   const bool any = cfg_.q0.used() || cfg_.sleep.used() || cfg_.turns.enabled;
   if (cfg_.gpio_chip.empty() || !any) return {};
-  auto chip = opener_(cfg_.gpio_chip, what);
-  if (!chip) return chip.error();
+  auto chip = opener_(cfg_.gpio_chip);
+  if (!chip) return std::unexpected(std::move(chip.error()));
   chip_ = std::move(*chip);
-  if (auto ec = inputs_.open(*chip_, cfg_, what)) return ec;
-  if (auto ec = turns_.open(*chip_, poll_, what)) return ec;
-  return sleep_.open(*chip_, cfg_.sleep, what);
+  if (auto opened = inputs_.open(*chip_, cfg_); !opened) return opened;
+  if (auto opened = turns_.open(*chip_, poll_); !opened) return opened;
+  return sleep_.open(*chip_, cfg_.sleep);
 }
 
-std::error_code HwSource::open_loop_fds(std::string& what) {
+std::expected<void, SourceError> HwSource::open_loop_fds() {
   const bool polled = poll_.open();
   const bool watched = watchdog_.open();
   const bool timed = turns_.open_timer();
   if (!polled || !watched || !timed) {
     const auto ec = errno_code();
-    what = fmt::format("hw: epoll/timerfd: {}", std::strerror(ec.value()));
-    return ec;
+    return std::unexpected(
+        SourceError{ec, fmt::format("hw: epoll/timerfd: {}", std::strerror(ec.value()))});
   }
   if (!watchdog_.set_periodic(cfg_.watchdog_interval.count())) {
     const auto ec = errno_code();
-    what = fmt::format("hw: timerfd_settime: {}", std::strerror(ec.value()));
-    return ec;
+    return std::unexpected(
+        SourceError{ec, fmt::format("hw: timerfd_settime: {}", std::strerror(ec.value()))});
   }
   poll_.add(watchdog_.fd());
   poll_.add(turns_.timer_fd());
@@ -168,7 +168,7 @@ bool HwSource::try_reconnect(std::int64_t now_ns) noexcept {
   if (now_ns < next_reconnect_ns_) return false;
   ++hw_.reconnect_attempts;
   next_reconnect_ns_ = now_ns + cfg_.reconnect_interval.count();
-  if (iio_.open(cfg_, nullptr)) return false;
+  if (iio_.reopen(cfg_)) return false;
   if (iio_.record_bytes() * (cfg_.read_block_records + 1) > buf_.size()) {
     // A different layout than at start() (another driver?) would need a bigger buffer; refuse
     // rather than allocate here.

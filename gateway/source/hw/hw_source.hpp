@@ -44,15 +44,15 @@ namespace agw::gateway::hw {
 
 class HwSource final : public SampleSource {
  public:
-  using ChipOpener = std::function<std::expected<std::unique_ptr<GpioChip>, std::error_code>(
-      std::string_view chip, std::string& what)>;
+  using ChipOpener =
+      std::function<std::expected<std::unique_ptr<GpioChip>, SourceError>(std::string_view chip)>;
 
   /// `opener` opens the GPIO chip (default: libgpiod); tests pass a fake.
   explicit HwSource(HwSourceConfig cfg, ChipOpener opener = {});
   ~HwSource() override;
 
   [[nodiscard]] std::string_view name() const noexcept override { return name_; }
-  std::error_code start(std::string& what) override;
+  std::expected<void, SourceError> start() override;
   void stop() noexcept override;
   [[nodiscard]] int poll_fd() const noexcept override;
   std::expected<std::size_t, std::error_code> read(std::span<calib::Sample> out,
@@ -73,8 +73,8 @@ class HwSource final : public SampleSource {
   std::error_code set_sleep(bool asleep, std::int64_t now_ns) noexcept;
 
  private:
-  std::error_code open_gpio(std::string& what);
-  std::error_code open_loop_fds(std::string& what);
+  std::expected<void, SourceError> open_gpio();
+  std::expected<void, SourceError> open_loop_fds();
   void service_turns(std::int64_t now_ns) noexcept;
   void drain_gpio() noexcept;
   std::error_code lose(std::int64_t now_ns, std::error_code why) noexcept;

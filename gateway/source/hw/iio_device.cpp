@@ -98,7 +98,17 @@ void IioDevice::close() noexcept {
   open_ = false;
 }
 
-std::error_code IioDevice::open(const HwSourceConfig& cfg, std::string* what) noexcept {
+std::expected<void, SourceError> IioDevice::open(const HwSourceConfig& cfg) {
+  std::string what;
+  if (auto ec = open_device(cfg, &what)) return std::unexpected(SourceError{ec, std::move(what)});
+  return {};
+}
+
+std::error_code IioDevice::reopen(const HwSourceConfig& cfg) noexcept {
+  return open_device(cfg, nullptr);
+}
+
+std::error_code IioDevice::open_device(const HwSourceConfig& cfg, std::string* what) noexcept {
   close();
   buffered_ = cfg.capture == CaptureMode::kBuffered;
   if (auto ec = locate(cfg, what)) {

@@ -3,8 +3,9 @@
 //
 // Contract:
 //  - open() finds the device (by `name` attribute, directory name or path), configures it and
-//    opens it; on failure `*what` (when non-null) names exactly what is missing — the path.
-//    With what == nullptr it does not allocate, so that read() can reconnect.
+//    opens it; on failure the error's message names exactly what is missing — the path.
+//    reopen() does the same without a message and does not allocate, so that read() can
+//    reconnect.
 //  - Buffered: the buffer is disabled, every scan element except the configured channels (and
 //    in_timestamp when wanted) is disabled, trigger / sampling_frequency / timestamp clock /
 //    length / watermark are written when configured, the layout is computed from the *_index and
@@ -27,6 +28,7 @@
 #include "gateway/source/hw/hw_config.hpp"
 #include "gateway/source/hw/scan_format.hpp"
 #include "gateway/source/hw/sysfs_dir.hpp"
+#include "gateway/source/sample_source.hpp"
 
 namespace agw::gateway::hw {
 
@@ -42,7 +44,8 @@ class IioDevice {
   IioDevice(const IioDevice&) = delete;
   IioDevice& operator=(const IioDevice&) = delete;
 
-  std::error_code open(const HwSourceConfig& cfg, std::string* what) noexcept;
+  std::expected<void, SourceError> open(const HwSourceConfig& cfg);
+  std::error_code reopen(const HwSourceConfig& cfg) noexcept;
   void close() noexcept;
 
   [[nodiscard]] bool is_open() const noexcept { return open_; }
@@ -81,6 +84,8 @@ class IioDevice {
     int raw_fd = -1;
   };
 
+  // The steps of open() and reopen(): a message into *what when what is non-null.
+  std::error_code open_device(const HwSourceConfig& cfg, std::string* what) noexcept;
   std::error_code locate(const HwSourceConfig& cfg, std::string* what) noexcept;
   std::error_code setup_buffered(const HwSourceConfig& cfg, std::string* what) noexcept;
   std::error_code setup_polled(const HwSourceConfig& cfg, std::string* what) noexcept;

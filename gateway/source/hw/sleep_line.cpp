@@ -4,10 +4,10 @@
 
 namespace agw::gateway::hw {
 
-std::error_code SleepLine::open(GpioChip& chip, const GpioLineConfig& line, std::string& what) {
+std::expected<void, SourceError> SleepLine::open(GpioChip& chip, const GpioLineConfig& line) {
   if (!line.used()) return {};
-  auto out = chip.request_output(line.request(), /*initial=*/true, what);  // awake
-  if (!out) return out.error();
+  auto out = chip.request_output(line.request(), /*initial=*/true);  // awake
+  if (!out) return std::unexpected(std::move(out.error()));
   out_ = std::move(*out);
   return {};
 }

@@ -26,7 +26,7 @@ class SleepLine {
     wake_at_ns_ = 0;
   }
   /// Requests the line (driven high: awake) when `line` is used.
-  std::error_code open(GpioChip& chip, const GpioLineConfig& line, std::string& what);
+  std::expected<void, SourceError> open(GpioChip& chip, const GpioLineConfig& line);
   void close() noexcept { out_.reset(); }
 
   /// Drives SLEEP; after a release, samples before now_ns + settle_ns are invalid.

@@ -24,16 +24,16 @@ void TurnsChannel::reset() noexcept {
   quiet_until_ns_ = 0;
 }
 
-std::error_code TurnsChannel::open(GpioChip& chip, PollSet& poll, std::string& what) {
+std::expected<void, SourceError> TurnsChannel::open(GpioChip& chip, PollSet& poll) {
   if (!cfg_.enabled) return {};
   chip_ = &chip;
   poll_ = &poll;
-  auto line = chip.request_edges(cfg_.line.request(), what);
-  if (!line) return line.error();
+  auto line = chip.request_edges(cfg_.line.request());
+  if (!line) return std::unexpected(std::move(line.error()));
   edges_ = std::move(*line);
   if (cfg_.drive.used()) {
-    auto out = chip.request_output(cfg_.drive.request(), /*initial=*/true, what);
-    if (!out) return out.error();
+    auto out = chip.request_output(cfg_.drive.request(), /*initial=*/true);
+    if (!out) return std::unexpected(std::move(out.error()));
     drive_ = std::move(*out);
   } else {
     drive_ = std::make_unique<SharedLine>(*this);
@@ -65,16 +65,16 @@ void TurnsChannel::arm_timer(std::int64_t now_ns) noexcept {
 }
 
 std::error_code TurnsChannel::set_shared(bool level) noexcept {
-  std::string what;  // rare action path: allocation accepted (see header)
+  // Rare action path: the message of a failed request (allocated) is dropped (see header).
   if (!level) {
     if (edges_) poll_->remove(edges_->fd());
     edges_.reset();
     LineRequest req = cfg_.line.request();
     req.open_drain = true;
-    auto out = chip_->request_output(req, /*initial=*/false, what);
+    auto out = chip_->request_output(req, /*initial=*/false);
     if (!out) {
       gpio_error();
-      return out.error();
+      return out.error().code;
     }
     shared_out_ = std::move(*out);
     return {};
@@ -84,10 +84,10 @@ std::error_code TurnsChannel::set_shared(bool level) noexcept {
   if (shared_out_) (void)shared_out_->set(true);
   shared_out_.reset();
   if (edges_) return {};
-  auto line = chip_->request_edges(cfg_.line.request(), what);
+  auto line = chip_->request_edges(cfg_.line.request());
   if (!line) {
     gpio_error();
-    return line.error();
+    return line.error().code;
   }
   edges_ = std::move(*line);
   poll_->add(edges_->fd());

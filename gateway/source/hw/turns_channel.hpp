@@ -41,7 +41,7 @@ class TurnsChannel {
   /// A fresh decoder and the start action pending (called by HwSource::start()).
   void reset() noexcept;
   /// Requests the TURNS line (edges) and its drive on `chip`; `poll` watches the edge line.
-  std::error_code open(GpioChip& chip, PollSet& poll, std::string& what);
+  std::expected<void, SourceError> open(GpioChip& chip, PollSet& poll);
   /// Creates the pulse timer; false (errno set) when that fails.
   bool open_timer() noexcept { return timer_.open(); }
   void close() noexcept;

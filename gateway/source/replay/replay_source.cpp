@@ -11,21 +11,22 @@ namespace agw::gateway {
 ReplaySource::ReplaySource(ReplayOptions options)
     : options_(std::move(options)), name_("replay:" + options_.path) {}
 
-std::error_code ReplaySource::start(std::string& what) {
+std::expected<void, SourceError> ReplaySource::start() {
   if (!(options_.speed > 0.0) || !std::isfinite(options_.speed)) {
-    what = "replay speed must be a positive number";
-    return std::make_error_code(std::errc::invalid_argument);
+    return std::unexpected(SourceError{std::make_error_code(std::errc::invalid_argument),
+                                       "replay speed must be a positive number"});
   }
   auto table = calib::io::read_samples_csv(options_.path);
   if (!table) {
-    what = table.error().to_string();
-    return table.error().code ? table.error().code
-                              : std::make_error_code(std::errc::invalid_argument);
+    return std::unexpected(SourceError{
+        table.error().code ? table.error().code : std::make_error_code(std::errc::invalid_argument),
+        table.error().to_string()});
   }
   samples_ = std::move(table->samples);
   if (options_.loop && samples_.size() < 2) {
-    what = options_.path + ": a looped replay needs at least two samples";
-    return std::make_error_code(std::errc::invalid_argument);
+    return std::unexpected(
+        SourceError{std::make_error_code(std::errc::invalid_argument),
+                    options_.path + ": a looped replay needs at least two samples"});
   }
   if (samples_.size() >= 2) {
     const std::size_t n = samples_.size();

@@ -16,11 +16,12 @@ std::int64_t to_ns(double t_s) noexcept {
 SimSource::SimSource(calib::sim::Scenario scenario, SimSourceOptions options)
     : scenario_(std::move(scenario)), options_(options), name_("sim:" + scenario_.name) {}
 
-std::error_code SimSource::start(std::string& what) {
+std::expected<void, SourceError> SimSource::start() {
   auto sim = calib::sim::Simulator::create(scenario_);
   if (!sim) {
-    what = "scenario '" + scenario_.name + "': " + sim.error().field + ": " + sim.error().message;
-    return std::make_error_code(std::errc::invalid_argument);
+    return std::unexpected(SourceError{
+        std::make_error_code(std::errc::invalid_argument),
+        "scenario '" + scenario_.name + "': " + sim.error().field + ": " + sim.error().message});
   }
   sim_.emplace(std::move(*sim));
   have_epoch_ = false;

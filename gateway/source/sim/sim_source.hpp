@@ -34,7 +34,7 @@ class SimSource final : public SampleSource {
   explicit SimSource(calib::sim::Scenario scenario, SimSourceOptions options = {});
 
   [[nodiscard]] std::string_view name() const noexcept override { return name_; }
-  std::error_code start(std::string& what) override;
+  std::expected<void, SourceError> start() override;
   void stop() noexcept override;
   std::expected<std::size_t, std::error_code> read(std::span<calib::Sample> out,
                                                    std::int64_t now_ns) noexcept override;

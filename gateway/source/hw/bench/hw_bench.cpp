@@ -80,9 +80,8 @@ void BM_HwSourceReadBlock(benchmark::State& st) {
   rig.cfg.turns.enabled = true;
   rig.cfg.turns.line.offset = kTurnsLine;
   HwSource src(rig.cfg, fake_opener(rig.gpio));
-  std::string what;
-  if (src.start(what)) {
-    st.SkipWithError(what.c_str());
+  if (const auto started = src.start(); !started) {
+    st.SkipWithError(started.error().message.c_str());
     return;
   }
   std::vector<calib::Sample> out(kRecords);

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -138,47 +139,45 @@ class FakeChip final : public GpioChip {
  public:
   explicit FakeChip(FakeGpio& g) : g_(g) {}
   [[nodiscard]] std::string_view name() const noexcept override { return g_.name; }
-  std::expected<std::unique_ptr<LineReader>, std::error_code> request_input(
-      const LineRequest& r, std::string& what) override {
-    if (!take(r, Requested::kInput, what))
-      return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+  std::expected<std::unique_ptr<LineReader>, SourceError> request_input(
+      const LineRequest& r) override {
+    if (auto busy = take(r, Requested::kInput)) return std::unexpected(std::move(*busy));
     return std::make_unique<FakeInput>(g_, r.offset);
   }
-  std::expected<std::unique_ptr<EdgeEventSource>, std::error_code> request_edges(
-      const LineRequest& r, std::string& what) override {
-    if (!take(r, Requested::kEdges, what))
-      return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+  std::expected<std::unique_ptr<EdgeEventSource>, SourceError> request_edges(
+      const LineRequest& r) override {
+    if (auto busy = take(r, Requested::kEdges)) return std::unexpected(std::move(*busy));
     return std::make_unique<FakeEdges>(g_, r.offset);
   }
-  std::expected<std::unique_ptr<LineOutput>, std::error_code> request_output(
-      const LineRequest& r, bool initial, std::string& what) override {
-    if (!take(r, Requested::kOutput, what))
-      return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+  std::expected<std::unique_ptr<LineOutput>, SourceError> request_output(const LineRequest& r,
+                                                                         bool initial) override {
+    if (auto busy = take(r, Requested::kOutput)) return std::unexpected(std::move(*busy));
     return std::make_unique<FakeOutput>(g_, r.offset, initial);
   }
 
  private:
-  bool take(const LineRequest& r, Requested kind, std::string& what) {
+  /// Records the request; the error when the line is taken already.
+  std::optional<SourceError> take(const LineRequest& r, Requested kind) {
     auto& l = g_.line(r.offset);
     if (l.requested != Requested::kNone) {  // uAPI v1: one request per line
-      what = "GPIO line " + std::to_string(r.offset) + " of fake chip busy";
-      return false;
+      return SourceError{make_error_code(HwErrc::kGpioUnavailable),
+                         "GPIO line " + std::to_string(r.offset) + " of fake chip busy"};
     }
     l.requested = kind;
     l.last_request = r;
     l.history.push_back(kind);
-    return true;
+    return std::nullopt;
   }
   FakeGpio& g_;
 };
 
 /// An opener for HwSource that hands out a FakeChip over `g`.
 inline auto fake_opener(FakeGpio& g) {
-  return [&g](std::string_view chip,
-              std::string& what) -> std::expected<std::unique_ptr<GpioChip>, std::error_code> {
+  return [&g](std::string_view chip) -> std::expected<std::unique_ptr<GpioChip>, SourceError> {
     if (g.fail_open) {
-      what = "GPIO chip " + std::string(chip) + " cannot be opened: No such file or directory";
-      return std::unexpected(make_error_code(HwErrc::kGpioUnavailable));
+      return std::unexpected(SourceError{
+          make_error_code(HwErrc::kGpioUnavailable),
+          "GPIO chip " + std::string(chip) + " cannot be opened: No such file or directory"});
     }
     return std::make_unique<FakeChip>(g);
   };

@@ -13,11 +13,11 @@ namespace agw::gateway::hw {
 namespace {
 
 void expect_fails(std::string_view chip, const std::string& must_contain) {
-  std::string what;
-  auto c = open_gpiod_chip(chip, what);
+  auto c = open_gpiod_chip(chip);
   ASSERT_FALSE(c.has_value()) << chip << " opened?";
-  EXPECT_EQ(c.error(), make_error_code(HwErrc::kGpioUnavailable));
-  EXPECT_NE(what.find(must_contain), std::string::npos) << "message: " << what;
+  EXPECT_EQ(c.error().code, make_error_code(HwErrc::kGpioUnavailable));
+  EXPECT_NE(c.error().message.find(must_contain), std::string::npos)
+      << "message: " << c.error().message;
 }
 
 TEST(GpiodChip, MissingChipNamesItsDeviceNode) {
@@ -37,11 +37,10 @@ TEST(GpiodChip, SomethingThatIsNotAGpioChipIsRefused) {
 }
 
 TEST(GpiodChip, EmptyNameIsAConfigError) {
-  std::string what;
-  auto c = open_gpiod_chip("", what);
+  auto c = open_gpiod_chip("");
   ASSERT_FALSE(c.has_value());
-  EXPECT_EQ(c.error(), make_error_code(HwErrc::kConfigInvalid));
-  EXPECT_FALSE(what.empty());
+  EXPECT_EQ(c.error().code, make_error_code(HwErrc::kConfigInvalid));
+  EXPECT_FALSE(c.error().message.empty());
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "calib/tests/counting_new.hpp"
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 
 namespace agw::gateway::hw::test {
 namespace {
@@ -27,8 +28,7 @@ TEST(HwSourceAlloc, NoAllocationPerSample) {
   rig.cfg.turns.enabled = true;
   rig.cfg.turns.line.offset = kTurnsLine;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
 
   constexpr int kBlock = 50;    // records per read (1 kHz → 50 ms)
   constexpr int kBlocks = 201;  // 1 warm-up block + 200 counted = 10 000 samples

@@ -5,6 +5,7 @@
 
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 
 namespace agw::gateway::hw::test {
 namespace {
@@ -38,8 +39,7 @@ TEST(HwSourceGpio, RecordedSequenceMergedByTime) {
   rig.cfg.turns.enabled = true;
   rig.cfg.turns.line.offset = kTurnsLine;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   EXPECT_EQ(rig.gpio.line(kQ0Line).requested, Requested::kEdges);
   EXPECT_EQ(rig.gpio.line(kTurnsLine).requested, Requested::kEdges);
   ASSERT_EQ(rig.gpio.load_gpiomon(data_file("q_turns_gpiomon.txt")), 204u);
@@ -92,8 +92,7 @@ TEST(HwSourceGpio, MirroredOrientationInvertsQ0AndTheCount) {
   rig.cfg.turns.enabled = true;
   rig.cfg.turns.line.offset = kTurnsLine;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   rig.gpio.load_gpiomon(data_file("q_turns_gpiomon.txt"));
   push_samples(rig, 0, 20);
   auto s = read_all(src, kBase + 21 * kMs);
@@ -109,8 +108,7 @@ TEST(HwSourceGpio, MirroredOrientationInvertsQ0AndTheCount) {
 TEST(HwSourceGpio, EdgeAfterItsSampleIsLateButApplied) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   push_samples(rig, 0, 5);
   ASSERT_EQ(read_all(src, kBase + 6 * kMs).size(), 5u);
   // An edge at 2.0 ms shows up only now (its sample at 2.5 ms already went out with Q0 = 0).
@@ -126,8 +124,7 @@ TEST(HwSourceGpio, EdgeAfterItsSampleIsLateButApplied) {
 TEST(HwSourceGpio, MissedEdgeIsCounted) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   rig.gpio.edge(kQ1Line, kBase + 1 * kMs, true);
   rig.gpio.edge(kQ1Line, kBase + 2 * kMs, true);  // the falling edge between was lost
   push_samples(rig, 0, 4);
@@ -141,8 +138,7 @@ TEST(HwSourceGpio, LevelModeReadsTheLinesWithTheBlock) {
   Rig rig;
   rig.cfg.latch_mode = LatchMode::kLevel;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   EXPECT_EQ(rig.gpio.line(kQ0Line).requested, Requested::kInput);
   rig.gpio.line(kQ0Line).value = true;
   push_samples(rig, 0, 3);
@@ -165,8 +161,7 @@ TEST(HwSourceGpio, InvertedLatchLinesAreRequestedActiveLow) {
   Rig rig;
   rig.cfg.q0.active_low = true;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   EXPECT_TRUE(rig.gpio.line(kQ0Line).last_request.active_low);
   EXPECT_FALSE(rig.gpio.line(kQ1Line).last_request.active_low);
 }
@@ -183,8 +178,7 @@ TEST(HwSourceGpio, EnableAtStartPulsesTheSharedTurnsLine) {
   rig.cfg.turns.timing = test_timing();
   rig.cfg.turns.at_start = TurnsStartAction::kEnable;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   auto& turns = rig.gpio.line(kTurnsLine);
   EXPECT_TRUE(turns.driven.empty());  // the action runs from read(), on the caller's clock
 
@@ -222,8 +216,7 @@ TEST(HwSourceGpio, EnableIfNoCarrierLeavesARunningCounterAlone) {
     rig.cfg.turns.drive.active_low = true;
     rig.cfg.turns.at_start = TurnsStartAction::kEnableIfNoCarrier;
     auto src = rig.make();
-    std::string what;
-    ASSERT_FALSE(src.start(what)) << what;
+    ASSERT_TRUE(started(src.start()));
     if (carrier) rig.gpio.load_gpiomon(data_file("q_turns_gpiomon.txt"));
     auto& drive = rig.gpio.line(9);
     ASSERT_EQ(drive.driven.size(), 1u);  // initial: released
@@ -255,8 +248,7 @@ TEST(HwSourceGpio, ResetActionOnRequestAndBusy) {
   rig.cfg.turns.line.offset = kTurnsLine;
   rig.cfg.turns.timing = test_timing();
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   rig.now = kBase;
   ASSERT_FALSE(src.turns_action(TurnsAction::kResetAndEnable, rig.now));
   EXPECT_EQ(src.turns_action(TurnsAction::kEnable, rig.now), make_error_code(HwErrc::kBusy));
@@ -281,8 +273,7 @@ TEST(HwSourceGpio, SleepDropsSamplesUntilSettled) {
   rig.cfg.sleep.offset = kSleepLine;
   rig.cfg.wake_settle = std::chrono::milliseconds(2);
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   auto& sleep = rig.gpio.line(kSleepLine);
   ASSERT_EQ(sleep.driven.size(), 1u);
   EXPECT_TRUE(sleep.driven[0].second);  // awake (SLEEP is active low)
@@ -301,8 +292,7 @@ TEST(HwSourceGpio, SleepDropsSamplesUntilSettled) {
 TEST(HwSourceGpio, GpioReadErrorsAreCountedNotFatal) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   rig.gpio.line(kQ0Line).fail_reads = true;
   push_samples(rig, 0, 2);
   EXPECT_EQ(read_all(src, kBase + 3 * kMs).size(), 2u);
@@ -314,8 +304,10 @@ TEST(HwSourceGpio, LineTakenElsewhereFailsStartWithItsName) {
   Rig rig;
   rig.gpio.line(kQ1Line).requested = Requested::kInput;  // someone else holds it
   auto src = rig.make();
-  std::string what;
-  EXPECT_EQ(src.start(what), make_error_code(HwErrc::kGpioUnavailable));
+  const auto failed = src.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
+  EXPECT_EQ(failed.error().code, make_error_code(HwErrc::kGpioUnavailable)) << what;
   EXPECT_NE(what.find("hw: GPIO line 4 of fake chip busy"), std::string::npos) << what;
   EXPECT_EQ(rig.gpio.line(kQ0Line).requested, Requested::kNone);  // released again
   EXPECT_EQ(rig.tree.read("buffer/enable"), "0");
@@ -326,8 +318,10 @@ TEST(HwSourceGpio, ConfigErrorsNameTheField) {
   rig.cfg.turns.enabled = true;
   rig.cfg.turns.line.offset = kQ0Line;  // same line twice
   auto src = rig.make();
-  std::string what;
-  EXPECT_EQ(src.start(what), make_error_code(HwErrc::kConfigInvalid));
+  const auto failed = src.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
+  EXPECT_EQ(failed.error().code, make_error_code(HwErrc::kConfigInvalid)) << what;
   EXPECT_NE(what.find("q0 and turns.line: both use GPIO line 3"), std::string::npos) << what;
 
   HwSourceConfig c = rig.cfg;

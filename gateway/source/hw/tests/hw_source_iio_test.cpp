@@ -8,6 +8,7 @@
 
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 
 namespace agw::gateway::hw::test {
 namespace {
@@ -34,8 +35,7 @@ void expect_pins(const calib::Sample& s, const Raw& r) {
 TEST(HwSourceIio, StartConfiguresTheDevice) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   EXPECT_EQ(src.name(), "hw:iio:device0");
   EXPECT_EQ(rig.tree.read("buffer/enable"), "1");
   EXPECT_EQ(rig.tree.read("buffer/length"), "256");
@@ -56,8 +56,7 @@ TEST(HwSourceIio, StartConfiguresTheDevice) {
 TEST(HwSourceIio, DecodesEveryDeclaredFormatToVolts) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   const std::vector<Raw> raws = {{2047, 65535, 8191, 1023},  // positive full scale
                                  {-2048, 0, -8192, 0},       // negative full scale
                                  {-1, 0x1234, -100, 512},    // signed −1, offset cancels
@@ -83,8 +82,7 @@ TEST(HwSourceIio, DecodesEveryDeclaredFormatToVolts) {
 TEST(HwSourceIio, PartialRecordsAreKeptForTheNextRead) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   auto a = Rig::record({11, 12, 13, 14}, 10 * kMs);
   auto b = Rig::record({21, 22, 23, 24}, 11 * kMs);
   std::vector<std::uint8_t> first(a);
@@ -106,8 +104,7 @@ TEST(HwSourceIio, PartialRecordsAreKeptForTheNextRead) {
 TEST(HwSourceIio, ReadsNoMoreThanTheCallerHasRoomFor) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   for (int i = 0; i < 10; ++i)
     rig.push({i, i, i, i}, (20 + i) * kMs);
   EXPECT_EQ(read_all(src, rig.now, 3).size(), 3u);
@@ -119,8 +116,7 @@ TEST(HwSourceIio, ReadsNoMoreThanTheCallerHasRoomFor) {
 TEST(HwSourceIio, TimestampGapsCountLostSamples) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   for (std::int64_t t : {1, 2, 3, 8, 9})
     rig.push({0, 0, 0, 0}, t * kMs);  // 4, 5, 6, 7 lost
   EXPECT_EQ(read_all(src, rig.now).size(), 5u);
@@ -132,8 +128,7 @@ TEST(HwSourceIio, TimestampGapsCountLostSamples) {
 TEST(HwSourceIio, NonIncreasingTimestampsAreDropped) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   for (std::int64_t t : {1, 2, 2, 1, 3})
     rig.push({0, 0, 0, 0}, t * kMs);
   auto s = read_all(src, rig.now);
@@ -146,8 +141,7 @@ TEST(HwSourceIio, WithoutTimestampChannelTimeIsTheReadTime) {
   Rig rig;
   rig.cfg.use_timestamp = false;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   EXPECT_EQ(rig.tree.read("scan_elements/in_timestamp_en"), "0");
   // 4 channels of 2 bytes, no timestamp: 8-byte records.
   std::vector<std::uint8_t> recs;
@@ -168,8 +162,7 @@ TEST(HwSourceIio, WithoutTimestampChannelTimeIsTheReadTime) {
 TEST(HwSourceIio, PollFdBecomesReadableWithData) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   (void)read_all(src, rig.now);  // drains the timers
   pollfd p{src.poll_fd(), POLLIN, 0};
   rig.push({1, 2, 3, 4}, kMs);
@@ -180,8 +173,7 @@ TEST(HwSourceIio, PollFdBecomesReadableWithData) {
 TEST(HwSourceIio, DeviceLostThenBack) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   rig.push({1, 1, 1, 1}, kMs);
   ASSERT_EQ(read_all(src, rig.now).size(), 1u);
 
@@ -227,8 +219,7 @@ TEST(HwSourceIio, DeviceLostThenBack) {
 TEST(HwSourceIio, SilentDeviceTimesOut) {
   Rig rig;
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   std::vector<calib::Sample> out(8);
   ASSERT_TRUE(src.read(out, rig.now).has_value());
   auto r = src.read(out, rig.now + 501 * kMs);  // present but no data (trigger stopped?)
@@ -242,8 +233,7 @@ TEST(HwSourceIio, ReadErrorIsCountedNotFatal) {
   std::filesystem::remove(rig.tree.node_path());
   std::filesystem::create_directory(rig.tree.node_path());  // read() → EISDIR
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   std::vector<calib::Sample> out(8);
   auto r = src.read(out, rig.now);
   ASSERT_FALSE(r.has_value());
@@ -268,8 +258,7 @@ TEST(HwSourceIio, DifferentialChannelsUseTheSharedDifferentialScale) {
   cfg.gpio_chip.clear();
   cfg.orientation = Orientation::kTiMeasured;
   HwSource src(cfg);
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   std::vector<std::uint8_t> rec(16, 0);
   put(rec, 0, stored(-800, 16, 0), 2, false);
   put(rec, 2, stored(1200, 16, 0), 2, true);
@@ -300,8 +289,7 @@ TEST(HwSourceIio, PolledRawFallback) {
   rig.tree.write("in_voltage2_raw", "300");
   rig.tree.write("in_voltage3_raw", "400");
   auto src = rig.make();
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   EXPECT_EQ(src.poll_fd(), -1);  // read on the gateway's timer
   auto s = read_all(src, rig.now);
   ASSERT_EQ(s.size(), 1u);
@@ -349,9 +337,10 @@ TEST_P(HwSourceStartFailure, NamesWhatIsMissing) {
   Rig rig;
   p.arrange(rig);
   auto src = rig.make();
-  std::string what;
-  const auto ec = src.start(what);
-  ASSERT_TRUE(ec) << p.title;
+  const auto failed = src.start();
+  ASSERT_FALSE(failed) << p.title;
+  const std::error_code ec = failed.error().code;
+  const std::string& what = failed.error().message;
   EXPECT_EQ(ec, make_error_code(p.code)) << what;
   const std::string want = expand(p.must_contain, rig);
   EXPECT_NE(what.find(want), std::string::npos) << "message: " << what << "\nwanted: " << want;
@@ -419,9 +408,10 @@ TEST(HwSourceIio, MissingGpioChipThroughLibgpiodNamesTheDeviceNode) {
   Rig rig;
   rig.cfg.gpio_chip = "gpiochip97";
   HwSource src(rig.cfg);  // default opener: libgpiod
-  std::string what;
-  const auto ec = src.start(what);
-  ASSERT_EQ(ec, make_error_code(HwErrc::kGpioUnavailable)) << what;
+  const auto failed = src.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
+  ASSERT_EQ(failed.error().code, make_error_code(HwErrc::kGpioUnavailable)) << what;
   EXPECT_NE(what.find("hw: GPIO chip /dev/gpiochip97 cannot be opened"), std::string::npos) << what;
   EXPECT_EQ(rig.tree.read("buffer/enable"), "0");  // the ADC was released again
 }

@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "gateway/source/tests/source_test_support.hpp"
+
 namespace agw::gateway {
 namespace {
 
@@ -42,8 +44,7 @@ TEST_F(Replay, PacedByTheFileTimes) {
   ReplayOptions o;
   o.path = write(100);
   ReplaySource s(o);
-  std::string what;
-  ASSERT_FALSE(s.start(what)) << what;
+  ASSERT_TRUE(started(s.start()));
   EXPECT_EQ(s.rows(), 100u);
   std::array<calib::Sample, 64> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);  // row 0 at the epoch
@@ -59,8 +60,7 @@ TEST_F(Replay, SpeedFactor) {
   o.path = write(100);
   o.speed = 2.0;
   ReplaySource s(o);
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 64> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);
   EXPECT_EQ(*s.read(out, kT0 + 5 * kMs), 10u);  // twice as fast: rows 1..10 in 5 ms
@@ -70,8 +70,7 @@ TEST_F(Replay, StopReportsEndOfStreamOnceTheRowsAreDone) {
   ReplayOptions o;
   o.path = write(10);
   ReplaySource s(o);
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 64> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);
   EXPECT_EQ(*s.read(out, kT0 + 50 * kMs), 9u);
@@ -87,8 +86,7 @@ TEST_F(Replay, HoldDeliversNothingMoreWithoutError) {
   o.path = write(10);
   o.on_end = ReplayEnd::kHold;
   ReplaySource s(o);
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 64> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);
   EXPECT_EQ(*s.read(out, kT0 + 50 * kMs), 9u);
@@ -104,8 +102,7 @@ TEST_F(Replay, LoopKeepsTimeIncreasing) {
   o.path = write(10);  // t = 10.000 … 10.009, loop length 10 ms
   o.loop = true;
   ReplaySource s(o);
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 64> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);
   const auto n = s.read(out, kT0 + 25 * kMs);  // rows 1..9, 0..9, 0..5
@@ -124,8 +121,9 @@ TEST_F(Replay, MalformedFileNamesTheLine) {
   ReplayOptions o;
   o.path = path.string();
   ReplaySource s(o);
-  std::string what;
-  EXPECT_TRUE(s.start(what));
+  const auto failed = s.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
   EXPECT_NE(what.find("bad.csv:3:"), std::string::npos) << what;
 }
 
@@ -133,15 +131,16 @@ TEST_F(Replay, MissingFileAndTooShortLoop) {
   ReplayOptions o;
   o.path = (dir_ / "nope.csv").string();
   ReplaySource s(o);
-  std::string what;
-  EXPECT_TRUE(s.start(what));
-  EXPECT_NE(what.find("nope.csv"), std::string::npos) << what;
+  const auto missing = s.start();
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find("nope.csv"), std::string::npos) << missing.error().message;
   o.path = write(1);
   o.loop = true;
   ReplaySource one(o);
-  what.clear();
-  EXPECT_TRUE(one.start(what));
-  EXPECT_NE(what.find("at least two samples"), std::string::npos) << what;
+  const auto too_short = one.start();
+  ASSERT_FALSE(too_short);
+  EXPECT_NE(too_short.error().message.find("at least two samples"), std::string::npos)
+      << too_short.error().message;
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 
 namespace agw::gateway {
 namespace {
@@ -24,8 +25,9 @@ TEST(SimSource, StartValidatesTheScenario) {
   auto bad = scenario();
   bad.sample_rate_hz = -1;
   SimSource s(bad);
-  std::string what;
-  EXPECT_TRUE(s.start(what));
+  const auto failed = s.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
   EXPECT_NE(what.find("sample_rate_hz"), std::string::npos) << what;
   std::array<calib::Sample, 4> out{};
   EXPECT_EQ(s.read(out, kT0).error(), make_error_code(SourceErrc::kNotStarted));
@@ -33,8 +35,7 @@ TEST(SimSource, StartValidatesTheScenario) {
 
 TEST(SimSource, PacedFromTheFirstReadAndIdenticalToTheSimulator) {
   SimSource s(scenario());
-  std::string what;
-  ASSERT_FALSE(s.start(what)) << what;
+  ASSERT_TRUE(started(s.start()));
   EXPECT_EQ(s.name(), "sim:app-note");
   auto sim = calib::sim::Simulator::create(scenario());
   ASSERT_TRUE(sim);
@@ -52,7 +53,7 @@ TEST(SimSource, PacedFromTheFirstReadAndIdenticalToTheSimulator) {
 
   // Bit-identical to the simulator's own stream.
   SimSource s2(scenario());
-  ASSERT_FALSE(s2.start(what));
+  ASSERT_TRUE(started(s2.start()));
   std::array<calib::Sample, 256> all{};
   ASSERT_EQ(*s2.read(all, kT0), 1u);
   ASSERT_EQ(*s2.read(std::span(all).subspan(1), kT0 + 25 * kMs), 250u);
@@ -68,8 +69,7 @@ TEST(SimSource, PacedFromTheFirstReadAndIdenticalToTheSimulator) {
 
 TEST(SimSource, AtMostOutSizePerReadTheRestLater) {
   SimSource s(scenario());
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 8> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);
   std::size_t total = 0;
@@ -82,8 +82,7 @@ TEST(SimSource, AtMostOutSizePerReadTheRestLater) {
 TEST(SimSource, FaultsFollowTheSchedule) {
   auto sc = *calib::sim::named_scenario("fault-radius-collapse");  // [2, 4) s
   SimSource s(sc);
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 256> out{};
   std::int64_t now = kT0;
   bool seen_before = false, seen_during = false;
@@ -103,8 +102,7 @@ TEST(SimSource, AStallPausesSimulatedTime) {
   SimSourceOptions o;
   o.max_lag = std::chrono::milliseconds(200);
   SimSource s(scenario(), o);
-  std::string what;
-  ASSERT_FALSE(s.start(what));
+  ASSERT_TRUE(started(s.start()));
   std::array<calib::Sample, 4096> out{};
   ASSERT_EQ(*s.read(out, kT0), 1u);
   // One second without reads: 10 000 samples would be due. The first one, 999.9 ms late,

@@ -23,6 +23,7 @@
 #include <string>
 
 #include "gateway/source/hw/hw_source.hpp"
+#include "gateway/source/tests/source_test_support.hpp"
 
 namespace agw::gateway::hw {
 namespace {
@@ -151,8 +152,7 @@ class KernelIio : public ::testing::Test {
 
 TEST_F(KernelIio, PolledRawReadsTheDriversValuesInVolts) {
   HwSource src(polled());
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   ASSERT_TRUE(src.name().starts_with("hw:iio:device")) << src.name();
   const std::string dir = dev_dir_of(src);
   // Independent reading through sysfs, channel by channel (the driver re-sends its config on
@@ -181,8 +181,10 @@ TEST_F(KernelIio, BufferedSetUpRunsUntilTheMissingTrigger) {
   c.capture = CaptureMode::kBuffered;
   c.buffer_length = 64;
   HwSource src(c);
-  std::string what;
-  const auto ec = src.start(what);
+  const auto failed = src.start();
+  ASSERT_FALSE(failed);
+  const std::error_code ec = failed.error().code;
+  const std::string& what = failed.error().message;
   // Everything up to buffer/enable worked on the real kernel (scan elements of type
   // "be:u8/8>>0" enabled, the 20-odd others disabled, length written, node opened); the
   // kernel then refuses to enable a triggered buffer without a trigger.
@@ -202,8 +204,10 @@ TEST_F(KernelIio, UnknownTriggerIsCaughtByReadingItBack) {
   c.capture = CaptureMode::kBuffered;
   c.trigger = "no-such-trigger";
   HwSource src(c);
-  std::string what;
-  EXPECT_EQ(src.start(what), make_error_code(HwErrc::kDeviceNotFound));
+  const auto failed = src.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
+  EXPECT_EQ(failed.error().code, make_error_code(HwErrc::kDeviceNotFound)) << what;
   EXPECT_NE(what.find("trigger 'no-such-trigger' not found"), std::string::npos) << what;
 }
 
@@ -211,8 +215,10 @@ TEST_F(KernelIio, MissingDeviceListsTheRealOnes) {
   HwSourceConfig c = polled();
   c.device = "ads1015";
   HwSource src(c);
-  std::string what;
-  EXPECT_EQ(src.start(what), make_error_code(HwErrc::kDeviceNotFound));
+  const auto failed = src.start();
+  ASSERT_FALSE(failed);
+  const std::string& what = failed.error().message;
+  EXPECT_EQ(failed.error().code, make_error_code(HwErrc::kDeviceNotFound)) << what;
   EXPECT_NE(what.find("IIO device 'ads1015' not found: no /sys/bus/iio/devices/iio:device*/name "
                       "says 'ads1015' (found 'max11605' (iio:device"),
             std::string::npos)
@@ -223,8 +229,7 @@ TEST_F(KernelIio, UnbindIsALossAndRebindAReconnect) {
   HwSourceConfig c = polled();
   c.reconnect_interval = std::chrono::milliseconds(100);
   HwSource src(c);
-  std::string what;
-  ASSERT_FALSE(src.start(what)) << what;
+  ASSERT_TRUE(started(src.start()));
   std::vector<calib::Sample> out(4);
   std::int64_t now = 1000 * kMs;
   ASSERT_EQ(src.read(out, now).value_or(0), 1u);
