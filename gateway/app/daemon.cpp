@@ -44,9 +44,6 @@ namespace dbc = protocol::dbc;
 namespace {
 
 using common::monotonic_ns;
-std::int64_t ns(loop::TimePoint t) noexcept {
-  return t.time_since_epoch().count();
-}
 
 constexpr int kMaxFramesPerWakeup = 64;  // then the loop serves timers before more frames
 constexpr int kErrorFrameLogsPerSecond = 10;
@@ -135,7 +132,7 @@ struct GatewayDaemon::Parts {
     const loop::TimerStats before = loop->timer_stats(sample_timer);
     if (tick_clock.usable()) {
       now = tick_clock.to_mono_ns(read_cycles());
-      const std::int64_t previous = ns(before.last_deadline);
+      const std::int64_t previous = before.last_deadline_ns;
       const std::int64_t first = previous != 0 ? previous : first_tick_ns;
       const std::int64_t next = previous != 0 ? previous + tick_ns : first_tick_ns;
       const std::int64_t k = now >= first ? (now - first) / tick_ns : 0;
@@ -143,7 +140,7 @@ struct GatewayDaemon::Parts {
       ++cycle_ticks;
     } else {
       loop->read_timer(sample_timer);
-      due = ns(loop->timer_stats(sample_timer).last_deadline);
+      due = loop->timer_stats(sample_timer).last_deadline_ns;
     }
     const bool measure = timing != nullptr && pipeline->angle_data_due(due);
     if (measure && now == 0) now = timing->now_ns();
@@ -586,7 +583,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
     return fail_reg("wake-up eventfd", r.error());
   if (const int fd = p->source->poll_fd(); fd >= 0) {
     const auto r = p->loop->add_fd(fd, EPOLLIN, [parts](std::uint32_t) {
-      const std::int64_t now = ns(parts->loop->now());
+      const std::int64_t now = parts->loop->now_ns();
       parts->tick(TickTime{now, now});
     });
     if (!r) return fail_reg("source", r.error());
@@ -598,9 +595,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   p->sample_timer = *sample_timer;
   p->tick_ns = std::chrono::nanoseconds(c.tick_period).count();
   p->first_tick_ns = monotonic_ns() + p->tick_ns;  // the grid, re-armed from a known start
-  if (auto e = p->loop->arm_periodic(p->sample_timer,
-                                     loop::TimePoint{std::chrono::nanoseconds(p->first_tick_ns)},
-                                     c.tick_period)) {
+  if (auto e = p->loop->arm_periodic(p->sample_timer, p->first_tick_ns, c.tick_period)) {
     return fail_reg("sample timer", e);
   }
   if (c.sd_notify) {

@@ -88,7 +88,7 @@ std::expected<EntryId, std::error_code> EventLoop::make_entry(Kind kind, int fd,
   e.fd = fd;
   e.zombie = false;
   e.stats = {};
-  e.first = TimePoint{};
+  e.first_ns = 0;
   e.period = Duration{0};
   e.armed_expirations = 0;
   e.read_after = false;
@@ -148,7 +148,7 @@ std::expected<EntryId, std::error_code> EventLoop::add_periodic(Duration period,
   }
   const auto id = add_timer(std::move(callback));
   if (!id) return id;
-  if (const auto ec = arm_periodic(*id, TimePoint{Clock::now()} + period, period); ec) {
+  if (const auto ec = arm_periodic(*id, common::monotonic_ns() + period.count(), period); ec) {
     remove(*id);
     return std::unexpected(ec);
   }
@@ -176,9 +176,9 @@ std::uint64_t EventLoop::take_expirations(Entry& e) noexcept {
   if (::read(e.fd, &expirations, sizeof expirations) != sizeof expirations) return 0;
   if (expirations == 0) return 0;
   e.armed_expirations += expirations;
-  if (e.first != TimePoint{}) {
-    const auto k = static_cast<Duration::rep>(e.armed_expirations - 1);
-    e.stats.last_deadline = e.first + e.period * k;
+  if (e.first_ns != 0) {
+    const auto k = static_cast<std::int64_t>(e.armed_expirations - 1);
+    e.stats.last_deadline_ns = e.first_ns + e.period.count() * k;
   }
   e.stats.expirations += expirations;
   e.stats.missed += expirations - 1;
@@ -197,30 +197,30 @@ std::expected<EntryId, std::error_code> EventLoop::add_oneshot(Duration delay,
   return id;
 }
 
-std::error_code EventLoop::arm_periodic(EntryId timer, TimePoint first, Duration period) {
+std::error_code EventLoop::arm_periodic(EntryId timer, std::int64_t first_ns, Duration period) {
   Entry* e = lookup(timer);
   if (e == nullptr || e->kind != Kind::kTimer || period <= Duration::zero()) {
     return std::make_error_code(std::errc::invalid_argument);
   }
   // it_value == 0 would disarm; any real deadline is after boot, so clamp to 1 ns.
-  const Duration since_boot = std::max(first.time_since_epoch(), Duration{1});
+  const Duration since_boot{std::max<std::int64_t>(first_ns, 1)};
   const itimerspec spec{to_timespec(period), to_timespec(since_boot)};
   if (::timerfd_settime(e->fd, TFD_TIMER_ABSTIME, &spec, nullptr) != 0) return last_errno();
-  e->first = TimePoint{since_boot};
+  e->first_ns = since_boot.count();
   e->period = period;
   e->armed_expirations = 0;
   return {};
 }
 
-std::error_code EventLoop::arm_at(EntryId timer, TimePoint deadline) {
+std::error_code EventLoop::arm_at(EntryId timer, std::int64_t deadline_ns) {
   Entry* e = lookup(timer);
   if (e == nullptr || e->kind != Kind::kTimer) {
     return std::make_error_code(std::errc::invalid_argument);
   }
-  const Duration since_boot = std::max(deadline.time_since_epoch(), Duration{1});
+  const Duration since_boot{std::max<std::int64_t>(deadline_ns, 1)};
   const itimerspec spec{timespec{0, 0}, to_timespec(since_boot)};
   if (::timerfd_settime(e->fd, TFD_TIMER_ABSTIME, &spec, nullptr) != 0) return last_errno();
-  e->first = TimePoint{since_boot};
+  e->first_ns = since_boot.count();
   e->period = Duration{0};
   e->armed_expirations = 0;
   return {};
@@ -233,7 +233,7 @@ std::error_code EventLoop::arm_after(EntryId timer, Duration delay) {
   }
   const itimerspec spec{timespec{0, 0}, to_timespec(std::max(delay, Duration{1}))};
   if (::timerfd_settime(e->fd, 0, &spec, nullptr) != 0) return last_errno();
-  e->first = TimePoint{};  // relative: the deadline is not known without a clock read
+  e->first_ns = 0;  // relative: the deadline is not known without a clock read
   e->period = Duration{0};
   e->armed_expirations = 0;
   return {};
@@ -425,12 +425,12 @@ void EventLoop::dispatch_signals(Entry& e) noexcept {
   }
 }
 
-TimePoint EventLoop::now() noexcept {
-  if (dispatching_ && have_now_) return now_;
+std::int64_t EventLoop::now_ns() noexcept {
+  if (dispatching_ && have_now_) return now_ns_;
   ++counters_.clock_reads;
-  now_ = TimePoint{std::chrono::nanoseconds(common::monotonic_ns())};
+  now_ns_ = common::monotonic_ns();
   have_now_ = dispatching_;
-  return now_;
+  return now_ns_;
 }
 
 void EventLoop::stop() noexcept {

@@ -10,9 +10,11 @@
 //  - Periodic timers keep an absolute grid (deadline_k = first + k·period, kept by the kernel):
 //    a late wake-up is reported once with the number of expirations since the last callback
 //    (≥ 1); the extra ones are added to TimerStats::missed — ticks are counted, never bunched
-//    into a burst of callbacks and never silently lost. TimerStats::last_deadline is the
+//    into a burst of callbacks and never silently lost. TimerStats::last_deadline_ns is the
 //    deadline of the latest expiration (computed from the grid and the count: no clock read).
-//  - now() is the time of the current wake-up: CLOCK_MONOTONIC read once per wake-up, at the
+//  - Times are std::int64_t nanoseconds on CLOCK_MONOTONIC (`*_ns`), the sample path's one time
+//    type; periods and delays are std::chrono::nanoseconds (Duration), as in the configuration.
+//  - now_ns() is the time of the current wake-up: CLOCK_MONOTONIC read once per wake-up, at the
 //    first call, and shared by every callback of that wake-up (so a tick costs one clock read
 //    however many parts ask for the time).
 //  - LoopCounters counts the loop's own system calls (epoll_wait, reads of its timerfds,
@@ -51,9 +53,8 @@ struct EntryId {
   friend bool operator==(EntryId, EntryId) = default;
 };
 
-using Clock = std::chrono::steady_clock;  // CLOCK_MONOTONIC on Linux
+/// Periods and delays.
 using Duration = std::chrono::nanoseconds;
-using TimePoint = std::chrono::time_point<Clock, Duration>;
 
 /// Called with the epoll event bits (EPOLLIN, EPOLLOUT, EPOLLERR, EPOLLHUP, …).
 using FdCallback = std::function<void(std::uint32_t events)>;
@@ -66,9 +67,9 @@ struct TimerStats {
   std::uint64_t callbacks = 0;    ///< times the callback ran
   std::uint64_t expirations = 0;  ///< deadlines passed (callbacks + missed)
   std::uint64_t missed = 0;       ///< deadlines passed without their own callback (late wake-up)
-  /// Deadline of the latest expiration, for timers armed with arm_periodic or arm_at (the
-  /// epoch for arm_after); while a callback runs, the deadline it was called for.
-  TimePoint last_deadline{};
+  /// Deadline (CLOCK_MONOTONIC ns) of the latest expiration, for timers armed with arm_periodic
+  /// or arm_at (0 for arm_after); while a callback runs, the deadline it was called for.
+  std::int64_t last_deadline_ns = 0;
 };
 
 /// Monotonic counters of the loop (never reset).
@@ -83,7 +84,7 @@ struct LoopCounters {
   // The loop's own system calls in dispatch (the daemon's work per tick):
   std::uint64_t epoll_waits = 0;  ///< epoll_wait calls (also those that returned nothing)
   std::uint64_t fd_reads = 0;     ///< read() of the loop's timerfds, eventfd and signalfd
-  std::uint64_t clock_reads = 0;  ///< clock_gettime calls by now()
+  std::uint64_t clock_reads = 0;  ///< clock_gettime calls by now_ns()
 };
 
 class EventLoop {
@@ -117,10 +118,10 @@ class EventLoop {
   /// One-shot timer firing once after `delay`; it stays registered (re-arm it with arm_after).
   std::expected<EntryId, std::error_code> add_oneshot(Duration delay, TimerCallback callback);
 
-  /// Deadlines first, first + period, … (absolute, CLOCK_MONOTONIC). period > 0.
-  std::error_code arm_periodic(EntryId timer, TimePoint first, Duration period);
-  std::error_code arm_at(EntryId timer, TimePoint deadline);  ///< one shot, absolute
-  std::error_code arm_after(EntryId timer, Duration delay);   ///< one shot, relative (> 0)
+  /// Deadlines first_ns, first_ns + period, … (absolute, CLOCK_MONOTONIC ns). period > 0.
+  std::error_code arm_periodic(EntryId timer, std::int64_t first_ns, Duration period);
+  std::error_code arm_at(EntryId timer, std::int64_t deadline_ns);  ///< one shot, absolute
+  std::error_code arm_after(EntryId timer, Duration delay);         ///< one shot, relative (> 0)
   std::error_code disarm(EntryId timer);
   /// Statistics of a timer; zeros for an unknown id.
   [[nodiscard]] TimerStats timer_stats(EntryId timer) const noexcept;
@@ -154,7 +155,7 @@ class EventLoop {
 
   /// CLOCK_MONOTONIC at the current wake-up: read at the first call during a dispatch and
   /// the same for every later call of that dispatch; outside a dispatch, read at every call.
-  [[nodiscard]] TimePoint now() noexcept;
+  [[nodiscard]] std::int64_t now_ns() noexcept;
 
   [[nodiscard]] LoopCounters counters() const noexcept { return counters_; }
 
@@ -168,7 +169,7 @@ class EventLoop {
     FdCallback on_fd;
     TimerCallback on_timer;
     TimerStats stats;
-    TimePoint first{};                    // deadline of the first expiration since the last arm
+    std::int64_t first_ns = 0;            // deadline of the first expiration since the last arm
     Duration period{0};                   // 0: one shot
     std::uint64_t armed_expirations = 0;  // expirations since the last arm
     bool read_after = false;              // callback before the read (add_periodic_read_after)
@@ -189,8 +190,8 @@ class EventLoop {
   std::deque<Entry> entries_;    // index = low 32 bits of EntryId - 1; deque: stable references
   std::vector<int> free_slots_;  // reusable indices
   bool dispatching_ = false;
-  bool have_now_ = false;  // now_ is the current wake-up's time
-  TimePoint now_{};
+  bool have_now_ = false;  // now_ns_ is the current wake-up's time
+  std::int64_t now_ns_ = 0;
   std::atomic<bool> stop_{false};
   int wake_fd_ = -1;  // eventfd written by stop()
   EntryId signal_entry_;

@@ -16,10 +16,17 @@
 
 #include "calib/tests/counting_new.hpp"
 
+#include "common/clock.hpp"
+
 namespace agw::gateway::loop {
 namespace {
 
 using namespace std::chrono_literals;
+using common::monotonic_ns;
+
+constexpr std::int64_t ns(Duration d) noexcept {
+  return d.count();
+}
 
 struct Pipe {
   int r = -1, w = -1;
@@ -162,7 +169,7 @@ TEST(EventLoop, PeriodicDeadlinesAreAbsolute) {
   }));
   // A grid that started 10 periods ago has 11 deadlines (t0, t0+1ms, … t0+10ms) behind it: the
   // first callback reports all of them — the grid is anchored at `first`, not at arming time.
-  ASSERT_FALSE(loop.arm_periodic(t, TimePoint{Clock::now()} - 10ms, 1ms));
+  ASSERT_FALSE(loop.arm_periodic(t, monotonic_ns() - ns(10ms), 1ms));
   ASSERT_FALSE(loop.run_once(1s));
   EXPECT_GE(first_call, 11u);
 }
@@ -171,12 +178,12 @@ TEST(EventLoop, TimerKnowsTheDeadlineOfItsLatestExpiration) {
   auto created = EventLoop::create();
   ASSERT_TRUE(created) << created.error().message();
   EventLoop& loop = **created;
-  std::vector<std::pair<std::uint64_t, TimePoint>> calls;
+  std::vector<std::pair<std::uint64_t, std::int64_t>> calls;
   calls.reserve(4);
   EntryId t;
   t = registered(loop.add_timer(
-      [&](std::uint64_t n) { calls.emplace_back(n, loop.timer_stats(t).last_deadline); }));
-  const TimePoint first = TimePoint{Clock::now()} + 2ms;
+      [&](std::uint64_t n) { calls.emplace_back(n, loop.timer_stats(t).last_deadline_ns); }));
+  const std::int64_t first = monotonic_ns() + ns(2ms);
   ASSERT_FALSE(loop.arm_periodic(t, first, 3ms));
   ASSERT_FALSE(loop.run_once(1s));
   ASSERT_EQ(calls.size(), 1u);
@@ -187,10 +194,10 @@ TEST(EventLoop, TimerKnowsTheDeadlineOfItsLatestExpiration) {
   ASSERT_EQ(calls.size(), 2u);
   EXPECT_GE(calls[1].first, 3u);
   const auto total = static_cast<std::int64_t>(calls[0].first + calls[1].first);
-  EXPECT_EQ(calls[1].second, first + 3ms * (total - 1));
-  EXPECT_LE(calls[1].second, TimePoint{Clock::now()});
+  EXPECT_EQ(calls[1].second, first + ns(3ms) * static_cast<std::int64_t>(total - 1));
+  EXPECT_LE(calls[1].second, monotonic_ns());
   // A one-shot at an absolute time knows it too.
-  const TimePoint at = TimePoint{Clock::now()} + 1ms;
+  const std::int64_t at = monotonic_ns() + ns(1ms);
   ASSERT_FALSE(loop.arm_at(t, at));
   ASSERT_FALSE(loop.run_once(1s));
   ASSERT_EQ(calls.size(), 3u);
@@ -222,7 +229,7 @@ TEST(EventLoop, ReadAfterTimerRunsItsCallbackBeforeTheRead) {
   EXPECT_EQ(s.callbacks, 1u);
   EXPECT_GE(s.expirations, 4u);
   EXPECT_EQ(s.missed, s.expirations - 1);
-  EXPECT_NE(s.last_deadline, TimePoint{});
+  EXPECT_NE(s.last_deadline_ns, 0);
   // read_timer() from the callback: the loop does not read again.
   read_in_callback = true;
   std::this_thread::sleep_for(2ms);
@@ -237,13 +244,13 @@ TEST(EventLoop, NowIsReadOncePerWakeupAndSharedByItsCallbacks) {
   ASSERT_TRUE(created) << created.error().message();
   EventLoop& loop = **created;
   Pipe a, b;
-  std::vector<TimePoint> seen;
+  std::vector<std::int64_t> seen;
   seen.reserve(8);
   for (Pipe* p : {&a, &b}) {
     ASSERT_TRUE(loop.add_fd(p->r, EPOLLIN, [&, p](std::uint32_t) {
       p->drain();
-      seen.push_back(loop.now());
-      seen.push_back(loop.now());
+      seen.push_back(loop.now_ns());
+      seen.push_back(loop.now_ns());
     }));
   }
   a.put();
@@ -256,7 +263,7 @@ TEST(EventLoop, NowIsReadOncePerWakeupAndSharedByItsCallbacks) {
   EXPECT_EQ(after.clock_reads - before.clock_reads, 1u);
   EXPECT_EQ(after.epoll_waits - before.epoll_waits, 1u);
   // Outside a dispatch every call reads the clock.
-  const TimePoint x = loop.now();
+  const std::int64_t x = loop.now_ns();
   EXPECT_GE(x, seen[0]);
   EXPECT_EQ(loop.counters().clock_reads - after.clock_reads, 1u);
 }
