@@ -6,17 +6,17 @@ add_subdirectory(sim)
 
 # ---- agw_calib: estimators and the run-time path --------------------------
 add_library(agw_calib STATIC
-  angle_processor.cpp
-  calibrate.cpp
-  electrical.cpp
-  ellipse_fit.cpp
-  field_angle_tracker.cpp
-  fit_error.cpp
-  harmonic_fit.cpp
-  minmax_estimator.cpp
-  motion_fit.cpp
-  multipoint_table.cpp
-  ripple_search.cpp)
+  src/angle_processor.cpp
+  src/calibrate.cpp
+  src/electrical.cpp
+  src/ellipse_fit.cpp
+  src/field_angle_tracker.cpp
+  src/fit_error.cpp
+  src/harmonic_fit.cpp
+  src/minmax_estimator.cpp
+  src/motion_fit.cpp
+  src/multipoint_table.cpp
+  src/ripple_search.cpp)
 target_link_libraries(agw_calib PUBLIC agw_warnings PRIVATE Eigen3::Eigen kissfft::kissfft)
 # -O3: the per-sample path has a 50 ns budget (calib_bench); -O2 leaves ~20 % on the table.
 target_compile_options(agw_calib PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O3>)

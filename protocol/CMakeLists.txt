@@ -3,11 +3,11 @@ add_subdirectory(dbc)
 
 # ---- agw_protocol: codec, E2E, candump formats (no I/O, no SocketCAN) ------------------------
 add_library(agw_protocol STATIC
-  errors.cpp
-  codec.cpp
-  e2e.cpp
-  e2e_dbc.cpp
-  candump.cpp)
+  src/errors.cpp
+  src/codec.cpp
+  src/e2e.cpp
+  src/e2e_dbc.cpp
+  src/candump.cpp)
 target_link_libraries(agw_protocol PUBLIC agw_warnings agw_dbc PRIVATE fmt::fmt)
 if(AGW_BUILD_FUZZERS)
   # Instrumented for coverage so that it guides the fuzzers in protocol/fuzz.

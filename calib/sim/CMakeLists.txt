@@ -1,9 +1,9 @@
 # calib/sim — the TIMSS-like forward sensor model (no I/O). See DESIGN.md.
 add_library(agw_calib_sim STATIC
-  motion.cpp
-  scenario.cpp
-  scenarios.cpp
-  simulator.cpp)
+  src/motion.cpp
+  src/scenario.cpp
+  src/scenarios.cpp
+  src/simulator.cpp)
 target_link_libraries(agw_calib_sim PUBLIC agw_warnings PRIVATE fmt::fmt)
 
 add_subdirectory(tests)

@@ -1,4 +1,4 @@
-// calib/angle_coverage.hpp — how much of a circle a set of angles covers, in 1° bins.
+// calib/src/angle_coverage.hpp — how much of a circle a set of angles covers, in 1° bins.
 // Used for the arc/coverage quality figures and the "too little arc" refusals.
 #pragma once
 

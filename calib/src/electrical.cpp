@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "calib/angle_coverage.hpp"
 #include "calib/fast_math.hpp"
+#include "calib/src/angle_coverage.hpp"
 
 namespace agw::calib {
 

@@ -6,9 +6,9 @@
 #include <charconv>
 #include <cmath>
 
-#include "calib/angle_coverage.hpp"
 #include "calib/angle_wrap.hpp"
-#include "calib/mechanical_stream.hpp"
+#include "calib/src/angle_coverage.hpp"
+#include "calib/src/mechanical_stream.hpp"
 
 namespace agw::calib {
 namespace {

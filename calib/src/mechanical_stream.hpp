@@ -1,4 +1,4 @@
-// calib/mechanical_stream.hpp — INTERNAL to agw_calib (not part of the API): the record walk
+// calib/src/mechanical_stream.hpp — INTERNAL to agw_calib (not part of the API): the record walk
 // shared by HarmonicFit and MultipointTableBuilder, so both see the same measured angle θm and
 // the same reference handling.
 #pragma once
@@ -14,7 +14,7 @@
 #include "calib/field_angle_tracker.hpp"
 #include "calib/fit_error.hpp"
 #include "calib/harmonic_fit.hpp"
-#include "calib/motion_basis.hpp"
+#include "calib/src/motion_basis.hpp"
 #include "calib/types.hpp"
 
 namespace agw::calib::detail {

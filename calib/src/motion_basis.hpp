@@ -1,4 +1,4 @@
-// calib/motion_basis.hpp — INTERNAL to agw_calib: the columns of the motion model
+// calib/src/motion_basis.hpp — INTERNAL to agw_calib: the columns of the motion model
 // (calib/motion_model.hpp) and its evaluation — the time axis, the trend basis (cubic B-splines
 // on knots in time, or Legendre polynomials) and the ripple tones. Fixed-size, no allocation.
 #pragma once

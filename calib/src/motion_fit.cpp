@@ -1,4 +1,4 @@
-// calib/motion_fit.cpp — self-calibration with the motion model (calib/motion_model.hpp):
+// calib/src/motion_fit.cpp — self-calibration with the motion model (calib/motion_model.hpp):
 // assess_motion() and detail::solve_self_calibration() (the constant-speed reference of
 // HarmonicFit). The passes over the record (each one walk of the run-time angle chain):
 //   scan      — measured angle per time bin: revolutions, stops, reversals, knot times;
@@ -13,12 +13,12 @@
 #include <cmath>
 #include <numbers>
 
-#include "calib/angle_coverage.hpp"
 #include "calib/fast_math.hpp"
-#include "calib/mechanical_stream.hpp"
-#include "calib/motion_basis.hpp"
 #include "calib/motion_model.hpp"
-#include "calib/ripple_search.hpp"
+#include "calib/src/angle_coverage.hpp"
+#include "calib/src/mechanical_stream.hpp"
+#include "calib/src/motion_basis.hpp"
+#include "calib/src/ripple_search.hpp"
 
 namespace agw::calib {
 namespace detail {

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "calib/angle_wrap.hpp"
-#include "calib/mechanical_stream.hpp"
+#include "calib/src/mechanical_stream.hpp"
 
 namespace agw::calib {
 namespace {

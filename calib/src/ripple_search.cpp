@@ -1,4 +1,4 @@
-#include "calib/ripple_search.hpp"
+#include "calib/src/ripple_search.hpp"
 
 #include <kissfft/kiss_fftr.h>
 
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "calib/motion_basis.hpp"
+#include "calib/src/motion_basis.hpp"
 
 namespace agw::calib::detail {
 namespace {

@@ -1,4 +1,4 @@
-// calib/ripple_search.hpp — INTERNAL to agw_calib: speed-ripple tones in the residual of the
+// calib/src/ripple_search.hpp — INTERNAL to agw_calib: speed-ripple tones in the residual of the
 // self-calibration fit. The residual is averaged into kBins time bins (fixed storage); the
 // periodogram is a real FFT (kissfft, caller-provided memory: no allocation) zero-padded ×2;
 // tones are taken one at a time (strongest admissible peak, Gauss–Newton on its frequency,

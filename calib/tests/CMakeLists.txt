@@ -1,4 +1,4 @@
-# calib/tests — agw_calib tests. Black-box API tests (api_*), internal tests (internal_*), the
+# calib/tests — agw_calib tests. Black-box API tests (api_*), white-box tests (*_internal_test), the
 # accuracy acceptance test, and the allocation test (own binary: it replaces operator new).
 agw_add_gtest(agw_calib_api_tests
   SOURCES api_electrical_test.cpp api_mechanical_test.cpp api_processor_test.cpp
@@ -6,7 +6,7 @@ agw_add_gtest(agw_calib_api_tests
   LIBS agw_calib agw_calib_sim
   LABELS calib)
 agw_add_gtest(agw_calib_internal_tests
-  SOURCES internal_math_test.cpp
+  SOURCES math_internal_test.cpp
   LIBS agw_calib agw_calib_sim
   LABELS calib)
 agw_add_gtest(agw_calib_accuracy_tests

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
-#include "calib/angle_coverage.hpp"
 #include "calib/angle_wrap.hpp"
 #include "calib/fast_math.hpp"
 #include "calib/field_angle_tracker.hpp"
+#include "calib/src/angle_coverage.hpp"
 #include "calib/tests/support.hpp"
 
 namespace agw::calib {

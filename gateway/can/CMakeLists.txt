@@ -1,12 +1,12 @@
 # gateway/can — SocketCAN for the gateway: CanSocket, InterfaceMonitor, error frames, CanProbe
 # (see DESIGN.md).
 add_library(agw_gateway_can STATIC
-  status.cpp
-  can_error.cpp
-  socketcan_abi.cpp
-  can_socket.cpp
-  interface_monitor.cpp
-  can_probe.cpp)
+  src/status.cpp
+  src/can_error.cpp
+  src/socketcan_abi.cpp
+  src/can_socket.cpp
+  src/interface_monitor.cpp
+  src/can_probe.cpp)
 target_link_libraries(agw_gateway_can PUBLIC agw_warnings fmt::fmt)
 
 # Host tests: everything that does not need AF_CAN.

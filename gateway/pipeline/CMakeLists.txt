@@ -1,10 +1,10 @@
 # gateway/pipeline — the per-sample path: AngleProcessor, status, cyclic frames (AngleData,
 # Diagnostics) with E2E, the response queue and the frame timing record (see DESIGN.md).
 add_library(agw_gateway_pipeline STATIC
-  cyclic_frames.cpp
-  response_queue.cpp
-  frame_timing.cpp
-  pipeline.cpp)
+  src/cyclic_frames.cpp
+  src/response_queue.cpp
+  src/frame_timing.cpp
+  src/pipeline.cpp)
 target_link_libraries(agw_gateway_pipeline
   PUBLIC agw_warnings agw_common agw_calib agw_protocol agw_gateway_can agw_gateway_commands agw_source_api
   PRIVATE fmt::fmt)

@@ -1,5 +1,5 @@
 # gateway/source — sample sources behind gateway::SampleSource (sample_source.hpp).
-add_library(agw_source_api STATIC sample_source.cpp)
+add_library(agw_source_api STATIC src/sample_source.cpp)
 target_link_libraries(agw_source_api PUBLIC agw_warnings)
 
 add_subdirectory(hw)        # the real sensor through IIO + GPIO

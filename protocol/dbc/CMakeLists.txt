@@ -15,7 +15,12 @@ add_library(agw_dbc STATIC
 target_link_libraries(agw_dbc PUBLIC agw_warnings PRIVATE fmt::fmt)
 
 agw_add_gtest(agw_dbc_test
-  SOURCES tests/parser_test.cpp tests/writer_test.cpp tests/text_encoding_test.cpp
+  SOURCES tests/parser_test.cpp tests/writer_test.cpp
+  LIBS agw_dbc
+  LABELS dbc)
+# White-box: the UTF-8 check and the Windows-1252 conversion (src/text_encoding.hpp).
+agw_add_gtest(agw_dbc_internal_test
+  SOURCES tests/text_encoding_internal_test.cpp
   LIBS agw_dbc
   LABELS dbc)
 agw_add_gtest(agw_dbc_corpus_test

@@ -1,4 +1,4 @@
-// calib/io/angles_csv.cpp — ANGLES.csv writer and reader.
+// calib/io/src/angles_csv.cpp — ANGLES.csv writer and reader.
 #include "calib/io/angles_csv.hpp"
 
 #include <fmt/format.h>
@@ -8,7 +8,7 @@
 #include <cmath>
 #include <limits>
 
-#include "calib/io/detail/csv_lines.hpp"
+#include "calib/io/src/csv_lines.hpp"
 
 namespace agw::calib::io {
 namespace {

@@ -1,4 +1,4 @@
-// calib/io/detail/csv_lines.hpp — the small CSV tokenizer shared by the CSV readers: lines
+// calib/io/src/csv_lines.hpp — the small CSV tokenizer shared by the CSV readers: lines
 // with their numbers, fields with their columns, numbers with std::from_chars. Numeric CSV
 // only (no quoting). Internal to calib/io.
 #pragma once

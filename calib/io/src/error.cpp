@@ -1,4 +1,4 @@
-// calib/io/error.cpp — the io error category and the "file:line:col: message" form.
+// calib/io/src/error.cpp — the io error category and the "file:line:col: message" form.
 #include "calib/io/error.hpp"
 
 #include <fmt/format.h>

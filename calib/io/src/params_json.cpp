@@ -1,4 +1,4 @@
-// calib/io/params_json.cpp — PARAMS.json with nlohmann-json. nlohmann gives no positions for
+// calib/io/src/params_json.cpp — PARAMS.json with nlohmann-json. nlohmann gives no positions for
 // parsed values, so a small scan of the (already parsed, hence valid) text maps every JSON
 // pointer to its line:col and finds duplicate keys, which nlohmann would silently merge.
 #include "calib/io/params_json.hpp"

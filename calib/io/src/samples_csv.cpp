@@ -1,4 +1,4 @@
-// calib/io/samples_csv.cpp — reader and writer of the samples CSV (see samples_csv.hpp).
+// calib/io/src/samples_csv.cpp — reader and writer of the samples CSV (see samples_csv.hpp).
 #include "calib/io/samples_csv.hpp"
 
 #include <fmt/format.h>
@@ -7,7 +7,7 @@
 #include <array>
 #include <optional>
 
-#include "calib/io/detail/csv_lines.hpp"
+#include "calib/io/src/csv_lines.hpp"
 
 namespace agw::calib::io {
 namespace {

@@ -1,4 +1,4 @@
-// calib/io/scenario_toml.cpp — scenario files with toml++ (which gives every key and value its
+// calib/io/src/scenario_toml.cpp — scenario files with toml++ (which gives every key and value its
 // source position). Exceptions from toml++ are caught here; nothing throws past this file.
 #include "calib/io/scenario_toml.hpp"
 

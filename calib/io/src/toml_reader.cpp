@@ -1,4 +1,4 @@
-// calib/io/toml_reader.cpp — see toml_reader.hpp.
+// calib/io/src/toml_reader.cpp — see toml_reader.hpp.
 #include "calib/io/toml_reader.hpp"
 
 #include <fmt/format.h>

@@ -1,4 +1,4 @@
-// calib/sim/motion.cpp — evaluation of the motion segments (closed forms, no integration, so
+// calib/sim/src/motion.cpp — evaluation of the motion segments (closed forms, no integration, so
 // any time can be evaluated directly and exactly).
 #include "calib/sim/motion.hpp"
 

@@ -1,4 +1,4 @@
-// calib/sim/scenario.cpp — validation of a Scenario: every field finite and in its range,
+// calib/sim/src/scenario.cpp — validation of a Scenario: every field finite and in its range,
 // windows in order. Messages name the field as it is spelled in a scenario file.
 #include "calib/sim/scenario.hpp"
 

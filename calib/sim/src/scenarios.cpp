@@ -1,4 +1,4 @@
-// calib/sim/scenarios.cpp — the registry of built-in scenarios.
+// calib/sim/src/scenarios.cpp — the registry of built-in scenarios.
 #include "calib/sim/scenarios.hpp"
 
 #include <algorithm>

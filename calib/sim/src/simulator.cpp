@@ -1,4 +1,4 @@
-// calib/sim/simulator.cpp — the forward model, one sample at a time (see simulator.hpp).
+// calib/sim/src/simulator.cpp — the forward model, one sample at a time (see simulator.hpp).
 #include "calib/sim/simulator.hpp"
 
 #include <algorithm>

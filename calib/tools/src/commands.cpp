@@ -1,5 +1,5 @@
-// calib/tools/commands.cpp — simulate, fit, apply, report (see commands.hpp).
-#include "calib/tools/commands.hpp"
+// calib/tools/src/commands.cpp — simulate, fit, apply, report (see commands.hpp).
+#include "calib/tools/src/commands.hpp"
 
 #include <fmt/format.h>
 

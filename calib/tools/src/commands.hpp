@@ -1,4 +1,4 @@
-// calib/tools/commands.hpp — the four commands of `angle-calib` (calib/tools/DESIGN.md), each a
+// calib/tools/src/commands.hpp — the four commands of `angle-calib` (calib/tools/DESIGN.md), each a
 // function from its options to an exit status. Messages go to stderr; outputs appear only
 // when the command succeeds (atomic writes).
 //

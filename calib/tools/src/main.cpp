@@ -13,7 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
-#include "calib/tools/commands.hpp"
+#include "calib/tools/src/commands.hpp"
 
 int main(int argc, char** argv) {
   using namespace agw::calib::tools;

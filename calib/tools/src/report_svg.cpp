@@ -1,4 +1,4 @@
-// calib/tools/report_svg.cpp — error curves and the hand-written SVG of the report.
+// calib/tools/src/report_svg.cpp — error curves and the hand-written SVG of the report.
 #include "calib/tools/report_svg.hpp"
 
 #include <fmt/format.h>

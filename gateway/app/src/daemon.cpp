@@ -1,5 +1,5 @@
 // GatewayDaemon: see daemon.hpp and gateway/DESIGN.md.
-#include "gateway/app/daemon.hpp"
+#include "gateway/app/src/daemon.hpp"
 
 #include <fmt/format.h>
 #include <string.h>

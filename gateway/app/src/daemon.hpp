@@ -1,4 +1,4 @@
-// gateway/app/daemon.hpp — the angle-gateway process: builds every part from the configuration
+// gateway/app/src/daemon.hpp — the angle-gateway process: builds every part from the configuration
 // and runs them on one event loop (threads, data flow, failure behaviour: gateway/DESIGN.md).
 //
 // Contract:

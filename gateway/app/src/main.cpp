@@ -14,8 +14,8 @@
 #include <string>
 
 #include "gateway/app/config.hpp"
-#include "gateway/app/daemon.hpp"
 #include "gateway/app/log.hpp"
+#include "gateway/app/src/daemon.hpp"
 
 #include "common/clock.hpp"
 

@@ -1,4 +1,4 @@
-// gateway/can/can_error.cpp — see can_error.hpp.
+// gateway/can/src/can_error.cpp — see can_error.hpp.
 #include "gateway/can/can_error.hpp"
 
 #include <linux/can.h>

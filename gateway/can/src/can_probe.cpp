@@ -1,4 +1,4 @@
-// gateway/can/can_probe.cpp — see can_probe.hpp.
+// gateway/can/src/can_probe.cpp — see can_probe.hpp.
 #include "gateway/can/can_probe.hpp"
 
 #include <poll.h>

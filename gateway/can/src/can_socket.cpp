@@ -1,4 +1,4 @@
-// gateway/can/can_socket.cpp — see can_socket.hpp.
+// gateway/can/src/can_socket.cpp — see can_socket.hpp.
 #include "gateway/can/can_socket.hpp"
 
 #include <linux/can/raw.h>

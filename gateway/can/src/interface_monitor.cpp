@@ -1,4 +1,4 @@
-// gateway/can/interface_monitor.cpp — see interface_monitor.hpp.
+// gateway/can/src/interface_monitor.cpp — see interface_monitor.hpp.
 #include "gateway/can/interface_monitor.hpp"
 
 #include <linux/netlink.h>

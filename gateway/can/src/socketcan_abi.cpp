@@ -1,4 +1,4 @@
-// gateway/can/socketcan_abi.cpp — see socketcan_abi.hpp.
+// gateway/can/src/socketcan_abi.cpp — see socketcan_abi.hpp.
 #include "gateway/can/socketcan_abi.hpp"
 
 #include <linux/can/error.h>

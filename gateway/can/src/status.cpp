@@ -1,4 +1,4 @@
-// gateway/can/status.cpp — names of the states and error codes in status.hpp.
+// gateway/can/src/status.cpp — names of the states and error codes in status.hpp.
 #include "gateway/can/status.hpp"
 
 #include <string>

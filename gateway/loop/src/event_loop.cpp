@@ -1,4 +1,4 @@
-// gateway/loop/event_loop.cpp — see event_loop.hpp for the contract.
+// gateway/loop/src/event_loop.cpp — see event_loop.hpp for the contract.
 #include "gateway/loop/event_loop.hpp"
 
 #include <sys/eventfd.h>

@@ -1,20 +1,20 @@
 # gateway/source/hw — the real sensor through Linux IIO (ADC) and GPIO (libgpiod 1.6).
 # See DESIGN.md.
 add_library(agw_source_hw STATIC
-  hw_status.cpp
-  scan_format.cpp
-  sysfs_dir.cpp
-  iio_device.cpp
-  gpiod_chip.cpp
-  edge_timeline.cpp
-  turns_decoder.cpp
-  turns_control.cpp
-  turns_channel.cpp
-  gpio_inputs.cpp
-  sleep_line.cpp
-  pin_mapping.cpp
-  hw_config.cpp
-  hw_source.cpp)
+  src/hw_status.cpp
+  src/scan_format.cpp
+  src/sysfs_dir.cpp
+  src/iio_device.cpp
+  src/gpiod_chip.cpp
+  src/edge_timeline.cpp
+  src/turns_decoder.cpp
+  src/turns_control.cpp
+  src/turns_channel.cpp
+  src/gpio_inputs.cpp
+  src/sleep_line.cpp
+  src/pin_mapping.cpp
+  src/hw_config.cpp
+  src/hw_source.cpp)
 target_link_libraries(agw_source_hw PUBLIC agw_source_api agw_warnings fmt::fmt
                       PRIVATE PkgConfig::GPIOD)
 

@@ -1,9 +1,9 @@
 // Internal test of the UTF-8 check and the Windows-1252 conversion (src/text_encoding.hpp).
-#include "protocol/dbc/src/text_encoding.hpp"
-
 #include <gtest/gtest.h>
 
 #include <string>
+
+#include "protocol/dbc/src/text_encoding.hpp"
 
 namespace agw::protocol::dbc::detail {
 namespace {

@@ -19,8 +19,8 @@
 #include "protocol/candump.hpp"
 #include "protocol/codec.hpp"
 #include "protocol/dbc/parser.hpp"
-#include "protocol/tools/e2e_report.hpp"
 #include "protocol/tools/frame_report.hpp"
+#include "protocol/tools/src/e2e_report.hpp"
 #include "protocol/tools/stream_io.hpp"
 
 namespace agw::protocol {

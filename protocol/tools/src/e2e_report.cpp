@@ -1,5 +1,5 @@
 // E2EReport: see e2e_report.hpp.
-#include "protocol/tools/e2e_report.hpp"
+#include "protocol/tools/src/e2e_report.hpp"
 
 #include <fmt/format.h>
 

@@ -1,4 +1,4 @@
-// protocol/tools/e2e_report.hpp — `dbc-tool decode --e2e`: an AUTOSAR E2E Profile 11 receiver
+// protocol/tools/src/e2e_report.hpp — `dbc-tool decode --e2e`: an AUTOSAR E2E Profile 11 receiver
 // (protocol::E2EChecker) for every E2E-protected message of the DBC and interface, the check
 // state of each frame as text or JSON, and a summary of the counts per message.
 #pragma once
