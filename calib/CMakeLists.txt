@@ -18,7 +18,7 @@ add_library(agw_calib STATIC
   src/multipoint_table.cpp
   src/ripple_search.cpp)
 target_link_libraries(agw_calib PUBLIC agw_warnings PRIVATE Eigen3::Eigen kissfft::kissfft)
-# -O3: the per-sample path has a 50 ns budget (calib_bench); -O2 leaves ~20 % on the table.
+# -O3: the per-sample path has a 50 ns budget (agw_calib_bench); -O2 leaves ~20 % on the table.
 target_compile_options(agw_calib PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O3>)
 set_target_properties(agw_calib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -8,8 +8,8 @@ add_executable(calib-accuracy calib_accuracy.cpp)
 target_link_libraries(calib-accuracy PRIVATE agw_calib_accuracy agw_warnings)
 
 # Google Benchmarks of the speed targets: each against a naive baseline in the same run.
-agw_add_benchmark(calib_bench SOURCES calib_bench.cpp LIBS agw_calib_accuracy Eigen3::Eigen)
-if(TARGET calib_bench)
+agw_add_benchmark(agw_calib_bench SOURCES calib_bench.cpp LIBS agw_calib_accuracy Eigen3::Eigen)
+if(TARGET agw_calib_bench)
   # The naive baselines live here: same optimisation level as agw_calib, for a fair comparison.
-  target_compile_options(calib_bench PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O3>)
+  target_compile_options(agw_calib_bench PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O3>)
 endif()

@@ -1,11 +1,11 @@
-// calib_bench — Google Benchmarks of agw_calib against their speed targets, each next to a naive
+// agw_calib_bench — Google Benchmarks of agw_calib against their speed targets, each next to a naive
 // baseline in the same run:
 //   per-sample run-time path, 8 harmonics   (target ≤ 50 ns)  vs  libm atan2 + sin/cos per order
 //   ellipse fit of 20 000 samples           (target ≤ 2 ms)   vs  design matrix + 6×6 eigen
 //   harmonic fit of 20 000 samples, 8 orders (target ≤ 5 ms)  vs  design matrix + libm + QR
 //   self-calibration with the motion model, 20 000 samples of a ramp + ripple drive (target
 //   ≤ 10 ms), beside the harmonic fit with the constant-speed model (θ0 + ω·t, no tones)
-// Run: calib_bench --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
+// Run: agw_calib_bench --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Dense>

@@ -10,7 +10,7 @@ target_link_libraries(agw_gateway_commands
   PUBLIC agw_warnings agw_gateway_store agw_gateway_security agw_protocol Threads::Threads
   PRIVATE fmt::fmt)
 
-agw_add_gtest(agw_gateway_commands_tests
+agw_add_gtest(agw_gateway_commands_test
   SOURCES tests/state_table_test.cpp tests/command_machine_test.cpp tests/parameters_test.cpp
           tests/triple_buffer_test.cpp tests/command_frames_test.cpp
   LIBS agw_gateway_commands agw_dbc OpenSSL::Crypto fmt::fmt)
@@ -20,12 +20,12 @@ agw_add_gtest(agw_gateway_commands_tests
 add_library(agw_gateway_calib_engine STATIC src/calib_core_engine.cpp)
 target_link_libraries(agw_gateway_calib_engine PUBLIC agw_gateway_commands agw_calib)
 
-agw_add_gtest(agw_gateway_calib_engine_tests
+agw_add_gtest(agw_gateway_calib_engine_test
   SOURCES tests/calib_core_engine_test.cpp
   LIBS agw_gateway_calib_engine agw_calib_sim)
 
 # Own binary: it replaces the global operator new to count allocations.
-agw_add_gtest(agw_gateway_sampling_alloc_tests
+agw_add_gtest(agw_gateway_sampling_alloc_test
   SOURCES tests/sampling_path_alloc_test.cpp
   LIBS agw_gateway_calib_engine OpenSSL::Crypto agw_test_counting_new)
 

@@ -6,6 +6,6 @@ target_link_libraries(agw_gateway_security
   PUBLIC agw_warnings
   PRIVATE fmt::fmt OpenSSL::Crypto)
 
-agw_add_gtest(agw_gateway_security_tests
+agw_add_gtest(agw_gateway_security_test
   SOURCES tests/security_session_test.cpp tests/secret_test.cpp
   LIBS agw_gateway_security OpenSSL::Crypto)

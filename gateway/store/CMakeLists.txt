@@ -7,6 +7,6 @@ target_link_libraries(agw_gateway_store
   PUBLIC agw_warnings
   PRIVATE agw_calib_io fmt::fmt nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
-agw_add_gtest(agw_gateway_store_tests
+agw_add_gtest(agw_gateway_store_test
   SOURCES tests/calibration_store_test.cpp tests/store_files_test.cpp
   LIBS agw_gateway_store fmt::fmt)
