@@ -74,6 +74,12 @@ endif()
 enable_testing()
 include(GoogleTest)
 
+# The layout rules the compiler cannot see, since the repository root is on every include path:
+# nothing outside a module includes its src/ (white-box *_internal_test files excepted), no .cpp
+# beside the public headers, the target names of CONTRIBUTING.md (scripts/check-layout).
+add_test(NAME check_layout COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layout ${PROJECT_SOURCE_DIR})
+set_tests_properties(check_layout PROPERTIES LABELS unit TIMEOUT 60)
+
 # agw_add_gtest(NAME SOURCES... LIBS ...) — one GoogleTest executable, tests discovered by CTest.
 function(agw_add_gtest name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
