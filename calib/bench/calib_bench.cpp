@@ -1,5 +1,5 @@
-// agw_calib_bench — Google Benchmarks of agw_calib against their speed targets, each next to a naive
-// baseline in the same run:
+// agw_calib_bench — Google Benchmarks of agw_calib against their speed targets, each next to a
+// naive baseline in the same run:
 //   per-sample run-time path, 8 harmonics   (target ≤ 50 ns)  vs  libm atan2 + sin/cos per order
 //   ellipse fit of 20 000 samples           (target ≤ 2 ms)   vs  design matrix + 6×6 eigen
 //   harmonic fit of 20 000 samples, 8 orders (target ≤ 5 ms)  vs  design matrix + libm + QR

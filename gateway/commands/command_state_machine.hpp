@@ -86,7 +86,7 @@ struct MachineSnapshot {
   bool save_running = false;
   bool fit_abandoned = false;
   std::uint64_t published_sequence = 0;
-  SecuritySession::Snapshot security{};
+  security::SecuritySession::Snapshot security{};
   friend bool operator==(const MachineSnapshot&, const MachineSnapshot&) = default;
 };
 
@@ -94,9 +94,10 @@ class CommandStateMachine {
  public:
   /// `initial` is the store's load() at start-up: its calibration is put in effect; a
   /// calibration_invalid() result sets the CalibrationInvalid indication.
-  CommandStateMachine(CalibrationEngine& engine, CalibrationStore& store, SecuritySession& security,
-                      JobRunner& jobs, ResponseSink& sink, const MonotonicClock& clock,
-                      const LoadResult& initial, CommandMachineConfig config = {});
+  CommandStateMachine(CalibrationEngine& engine, CalibrationStore& store,
+                      security::SecuritySession& security, JobRunner& jobs, ResponseSink& sink,
+                      const security::MonotonicClock& clock, const LoadResult& initial,
+                      CommandMachineConfig config = {});
   ~CommandStateMachine() = default;
   CommandStateMachine(const CommandStateMachine&) = delete;
   CommandStateMachine& operator=(const CommandStateMachine&) = delete;
@@ -107,7 +108,9 @@ class CommandStateMachine {
   void poll();
 
   [[nodiscard]] CalState state() const noexcept { return state_; }
-  [[nodiscard]] SecurityState security_state() const noexcept { return security_->state(); }
+  [[nodiscard]] security::SecurityState security_state() const noexcept {
+    return security_->state();
+  }
   [[nodiscard]] const calib::Calibration& in_effect() const noexcept { return in_effect_; }
   [[nodiscard]] MachineSnapshot snapshot() const;
 
@@ -122,7 +125,7 @@ class CommandStateMachine {
   /// (`valid` = false when the sample gave no usable angle) with the time it was processed
   /// (`at`, on the machine's clock).
   void observe(const calib::Sample& sample, double angle_deg, double measured_deg, bool valid,
-               MonotonicTime at) noexcept;
+               security::MonotonicTime at) noexcept;
 
  private:
   struct FitDone {
@@ -139,7 +142,7 @@ class CommandStateMachine {
   };
   struct TimedObservation {
     SampleObservation observation{};
-    MonotonicTime at{};  ///< clock_ when the sampling thread published it
+    security::MonotonicTime at{};  ///< clock_ when the sampling thread published it
   };
 
   Response respond(std::uint8_t command, Result result) const;
@@ -179,10 +182,10 @@ class CommandStateMachine {
 
   CalibrationEngine* engine_;
   CalibrationStore* store_;
-  SecuritySession* security_;
+  security::SecuritySession* security_;
   JobRunner* jobs_;
   ResponseSink* sink_;
-  const MonotonicClock* clock_;
+  const security::MonotonicClock* clock_;
   CommandMachineConfig config_;
 
   // control thread state
@@ -197,7 +200,7 @@ class CommandStateMachine {
   bool fit_abandoned_ = false;
   std::uint64_t published_sequence_ = 0;
   CollectionProgress last_progress_{};
-  MonotonicTime last_progress_time_{};
+  security::MonotonicTime last_progress_time_{};
 
   // sampling ↔ control hand-over (lock-free)
   std::unique_ptr<TripleBuffer<PublishedCalibration>> to_sampling_;

@@ -242,8 +242,8 @@ struct Response {
   /// unasked frames: the value alone says what the frame is.
   std::uint8_t command = 0;
   Result result = Result::kAck;
-  CalState cal_state = CalState::kIdle;                   ///< after the command
-  SecurityState security_state = SecurityState::kLocked;  ///< after the command
+  CalState cal_state = CalState::kIdle;                                       ///< after the command
+  security::SecurityState security_state = security::SecurityState::kLocked;  ///< after the command
   std::variant<std::monostate, ParameterPayload, SeedPayload, ProgressPayload, ResultPayload,
                ResultsEndPayload, RejectedPayload>
       payload{};

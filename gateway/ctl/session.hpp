@@ -161,6 +161,7 @@ struct UnlockOutcome {
 /// REQUEST_SEED, then SEND_KEY with the key of the seed (gateway/security's key function); a
 /// seed of 0 means "already unlocked" (or DISABLED). A NACK is returned as the answer (not a
 /// Failure): the caller explains it. (The caller warms libcrypto up before: see run_on.)
-[[nodiscard]] std::expected<UnlockOutcome, Failure> unlock(Session& session, const Secret& secret);
+[[nodiscard]] std::expected<UnlockOutcome, Failure> unlock(Session& session,
+                                                           const security::Secret& secret);
 
 }  // namespace agw::gateway::ctl

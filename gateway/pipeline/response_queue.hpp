@@ -35,7 +35,8 @@ class ResponseQueue final : public ResponseSink {
  public:
   static constexpr std::size_t kCapacity = 16;
 
-  ResponseQueue(const CommandFrameCodec& codec, CanTransmitter& tx, const MonotonicClock& clock,
+  ResponseQueue(const CommandFrameCodec& codec, CanTransmitter& tx,
+                const security::MonotonicClock& clock,
                 std::chrono::milliseconds max_age = std::chrono::milliseconds(1000)) noexcept
       : codec_(&codec), tx_(&tx), clock_(&clock), max_age_(max_age) {}
 
@@ -49,14 +50,14 @@ class ResponseQueue final : public ResponseSink {
  private:
   struct Entry {
     protocol::CanFrame frame{};
-    MonotonicTime since{};
+    security::MonotonicTime since{};
   };
   /// true: the frame is gone (sent or dropped for good); false: retry later.
   bool try_send(const protocol::CanFrame& frame) noexcept;
 
   const CommandFrameCodec* codec_;
   CanTransmitter* tx_;
-  const MonotonicClock* clock_;
+  const security::MonotonicClock* clock_;
   std::chrono::milliseconds max_age_;
   std::array<Entry, kCapacity> ring_{};
   std::size_t head_ = 0;

@@ -5,7 +5,7 @@
 #include <atomic>
 #include <chrono>
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 
 using MonotonicTime = std::chrono::steady_clock::time_point;  // CLOCK_MONOTONIC on Linux
 
@@ -38,4 +38,4 @@ class ManualClock final : public MonotonicClock {
           .count()};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

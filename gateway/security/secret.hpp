@@ -19,7 +19,7 @@
 #include <string_view>
 #include <vector>
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 
 inline constexpr std::size_t kSecretMinBytes = 16;  ///< 128 bit: below that, refused
 inline constexpr std::size_t kSecretMaxBytes = 64;  ///< the HMAC-SHA256 block size
@@ -60,4 +60,4 @@ class Secret {
 /// try_compute_key(), 0 on failure (for testers' tools and tests).
 [[nodiscard]] std::uint32_t compute_key(const Secret& secret, std::uint32_t seed) noexcept;
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

@@ -26,7 +26,7 @@
 #include "gateway/security/clock.hpp"
 #include "gateway/security/secret.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 
 inline constexpr int kMaxFailedKeys = 3;
 inline constexpr std::chrono::seconds kLockoutDuration{10};
@@ -106,4 +106,4 @@ class SecuritySession {
   std::optional<MonotonicTime> locked_out_until_;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

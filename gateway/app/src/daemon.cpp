@@ -79,12 +79,12 @@ struct GatewayDaemon::Parts {
   can::CanSocket socket;
   can::InterfaceMonitor monitor;
   std::unique_ptr<SocketTransmitter> tx;
-  SteadyClock clock;
-  SystemRandom random;
+  security::SteadyClock clock;
+  security::SystemRandom random;
   PosixFileSystem fs;
   std::unique_ptr<CalibrationStore> store;
   LoadResult loaded;
-  std::optional<SecuritySession> security;
+  std::optional<security::SecuritySession> security;
   std::unique_ptr<CalibCoreEngine> engine;
   std::unique_ptr<ResponseQueue> responses;
   std::unique_ptr<WorkerThread> worker;  // after engine and store: joined before they go
@@ -488,16 +488,16 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
 
   // ---- security
   if (c.security_enabled) {
-    auto secret = load_secret_file(c.key_file);
+    auto secret = security::load_secret_file(c.key_file);
     if (!secret) return std::unexpected(secret.error());
     // Compute one key now: libcrypto loads its provider and configuration at the first HMAC
     // (≈ 45 ms inside the UML guest), which must not stall the sample loop at the first SEND_KEY.
-    if (!try_compute_key(*secret, 0))
+    if (!security::try_compute_key(*secret, 0))
       return std::unexpected(fmt::format(
           "{}: libcrypto cannot compute HMAC-SHA256 (OpenSSL configuration?)", c.key_file));
     p->security.emplace(std::move(*secret), p->clock, p->random);
   } else {
-    p->security.emplace(SecuritySession::disabled(p->clock, p->random));
+    p->security.emplace(security::SecuritySession::disabled(p->clock, p->random));
     log.warning(
         "*** SECURITY DISABLED (bench mode): calibration commands are accepted without "
         "seed/key; AngleData.SecurityDisabled = 1. Never use this in a vehicle. ***");

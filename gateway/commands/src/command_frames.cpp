@@ -50,7 +50,7 @@ std::vector<NamedValue> cal_state_names() {
 std::vector<NamedValue> security_state_names() {
   std::vector<NamedValue> v;
   for (unsigned s = 0; s <= 3; ++s)
-    v.push_back({std::string(to_string(static_cast<SecurityState>(s))), s});
+    v.push_back({std::string(to_string(static_cast<security::SecurityState>(s))), s});
   return v;
 }
 

@@ -37,8 +37,8 @@ Result fit_nack(FitFailure f) noexcept {
 }  // namespace
 
 CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, CalibrationStore& store,
-                                         SecuritySession& security, JobRunner& jobs,
-                                         ResponseSink& sink, const MonotonicClock& clock,
+                                         security::SecuritySession& security, JobRunner& jobs,
+                                         ResponseSink& sink, const security::MonotonicClock& clock,
                                          const LoadResult& initial, CommandMachineConfig config)
     : engine_(&engine),
       store_(&store),
@@ -136,7 +136,8 @@ const calib::Calibration* CommandStateMachine::take_calibration() noexcept {
 }
 
 void CommandStateMachine::observe(const calib::Sample& sample, double angle_deg,
-                                  double measured_deg, bool valid, MonotonicTime at) noexcept {
+                                  double measured_deg, bool valid,
+                                  security::MonotonicTime at) noexcept {
   engine_->feed(sample);
   TimedObservation& slot = from_sampling_->back();
   slot.observation = {angle_deg, measured_deg, valid, sampling_sequence_};
@@ -336,8 +337,8 @@ std::optional<Response> CommandStateMachine::on(const RequestSeed&) {
   const auto seed = security_->request_seed();
   Response r = respond(RequestSeed::kCode, Result::kAck);
   if (!seed) {
-    r.result =
-        seed.error() == SecurityRefusal::kLockedOut ? Result::kNackLockedOut : Result::kNackBusy;
+    r.result = seed.error() == security::SecurityRefusal::kLockedOut ? Result::kNackLockedOut
+                                                                     : Result::kNackBusy;
   }
   r.payload = SeedPayload{seed.value_or(0)};
   return r;
@@ -347,12 +348,12 @@ std::optional<Response> CommandStateMachine::on(const SendKey& c) {
   const auto sent = security_->send_key(c.key);
   if (sent) return respond(SendKey::kCode, Result::kAck);
   switch (sent.error()) {
-    case SecurityRefusal::kLockedOut:
+    case security::SecurityRefusal::kLockedOut:
       return respond(SendKey::kCode, Result::kNackLockedOut);
-    case SecurityRefusal::kWrongKey:
+    case security::SecurityRefusal::kWrongKey:
       return respond(SendKey::kCode, Result::kNackWrongKey);
-    case SecurityRefusal::kNoSeed:
-    case SecurityRefusal::kRandomError:
+    case security::SecurityRefusal::kNoSeed:
+    case security::SecurityRefusal::kRandomError:
       break;
   }
   return respond(SendKey::kCode, Result::kNackWrongState);
@@ -381,7 +382,7 @@ void CommandStateMachine::start_fit() {
 
 void CommandStateMachine::send_progress(bool force) {
   const CollectionProgress p = engine_->progress();
-  const MonotonicTime now = clock_->now();
+  const security::MonotonicTime now = clock_->now();
   const bool changed = p.percent != last_progress_.percent || p.points != last_progress_.points;
   if (!changed) return;
   const bool due = force || p.points != last_progress_.points || p.percent >= 100 ||

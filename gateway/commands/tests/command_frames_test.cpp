@@ -177,7 +177,7 @@ TEST(CommandFrames, SeedIsBigEndianInBytes3To6) {
   r.command = 11;
   r.result = Result::kAck;
   r.cal_state = CalState::kFitted;
-  r.security_state = SecurityState::kLocked;
+  r.security_state = security::SecurityState::kLocked;
   r.payload = SeedPayload{0x12345678u};
   const protocol::CanFrame f = codec().encode(r);
   EXPECT_EQ(f.id, 0x6F8u);
@@ -212,7 +212,7 @@ TEST(CommandFrames, ResponsesDecodeByNameAsSent) {
   Response p;
   p.command = 240;
   p.cal_state = CalState::kCollecting;
-  p.security_state = SecurityState::kUnlocked;
+  p.security_state = security::SecurityState::kUnlocked;
   p.payload = ProgressPayload{42, 1.2345, 7};
   auto f = codec().encode(p);
   EXPECT_EQ(value(f, "Command"), 240);
@@ -261,7 +261,7 @@ TEST(CommandFrames, ResponsesDecodeByNameAsSent) {
   Response par;
   par.command = 10;
   par.result = Result::kAck;
-  par.security_state = SecurityState::kDisabled;
+  par.security_state = security::SecurityState::kDisabled;
   par.payload = ParameterPayload{5, -2.25f};  // BETA_DEG: float32
   f = codec().encode(par);
   EXPECT_EQ(value(f, "Result"), 0);
@@ -388,7 +388,7 @@ TEST_F(FramesIntoMachine, SeedKeyExchangeOverFrames) {
   EXPECT_EQ(seed.data[3], 0x12);
   EXPECT_EQ(seed.data[6], 0x78);
   // The tester's side: HMAC over the seed bytes as they are in the frame, key into bytes 1..4.
-  const std::uint32_t key = compute_key(
+  const std::uint32_t key = security::compute_key(
       test::test_secret(), std::uint32_t{seed.data[3]} << 24 | std::uint32_t{seed.data[4]} << 16 |
                                std::uint32_t{seed.data[5]} << 8 | seed.data[6]);
   EXPECT_EQ(key, 0x8d49e5ceu);
@@ -397,7 +397,7 @@ TEST_F(FramesIntoMachine, SeedKeyExchangeOverFrames) {
       frame({12, static_cast<std::uint8_t>(key >> 24), static_cast<std::uint8_t>(key >> 16),
              static_cast<std::uint8_t>(key >> 8), static_cast<std::uint8_t>(key)}));
   EXPECT_EQ(sink_.responses.back().result, Result::kAck);
-  EXPECT_EQ(machine_->security_state(), SecurityState::kUnlocked);
+  EXPECT_EQ(machine_->security_state(), security::SecurityState::kUnlocked);
 }
 
 // ---- every answer is told apart by its multiplexer value ---------------------------------------

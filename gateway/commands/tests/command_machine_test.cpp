@@ -40,7 +40,7 @@ TEST_F(Machine, StartsIdleWithTheStoredCalibration) {
   EXPECT_EQ(machine_->state(), CalState::kIdle);
   EXPECT_EQ(machine_->in_effect(), test::stored_calibration());
   EXPECT_FALSE(machine_->calibration_invalid());
-  EXPECT_EQ(machine_->security_state(), SecurityState::kLocked);
+  EXPECT_EQ(machine_->security_state(), security::SecurityState::kLocked);
   EXPECT_TRUE(sink_.responses.empty()) << "nothing is sent unasked at start";
 }
 
@@ -158,7 +158,7 @@ TEST_F(Machine, GuardedCommandsNeedTheUnlock) {
 
 TEST_F(Machine, LockedBeatsBusyAndWrongState) {
   reach(CalState::kFitting);
-  clock_.advance(kUnlockTimeout);
+  clock_.advance(security::kUnlockTimeout);
   expect_refused(Save{}, Result::kNackLocked);
   expect_refused(Finish{}, Result::kNackLocked);
 }
@@ -169,17 +169,17 @@ TEST_F(Machine, AcceptedCommandsKeepTheUnlockAliveRefusedOnesDoNot) {
     clock_.advance(seconds(50));
     EXPECT_EQ(send(ReadParameter{0}).result, Result::kAck);
   }
-  EXPECT_EQ(machine_->security_state(), SecurityState::kUnlocked);
+  EXPECT_EQ(machine_->security_state(), security::SecurityState::kUnlocked);
   clock_.advance(seconds(50));
   EXPECT_EQ(send(ReadParameter{99}).result, Result::kNackBadArgument);
   clock_.advance(seconds(10));
-  EXPECT_EQ(machine_->security_state(), SecurityState::kLocked)
+  EXPECT_EQ(machine_->security_state(), security::SecurityState::kLocked)
       << "a refused command must not extend the unlock";
 }
 
 TEST_F(Machine, UnlockExpiringDuringCollectionLocksFinishNotAbort) {
   reach(CalState::kCollecting);
-  clock_.advance(kUnlockTimeout);
+  clock_.advance(security::kUnlockTimeout);
   expect_refused(Finish{}, Result::kNackLocked);
   EXPECT_EQ(send(Abort{}).result, Result::kAck);
   EXPECT_EQ(machine_->state(), CalState::kIdle);
@@ -187,22 +187,23 @@ TEST_F(Machine, UnlockExpiringDuringCollectionLocksFinishNotAbort) {
 }
 
 TEST_F(Machine, WrongKeysLockOutThroughTheMachine) {
-  for (int i = 0; i < kMaxFailedKeys; ++i) {
+  for (int i = 0; i < security::kMaxFailedKeys; ++i) {
     const Response seed = send(RequestSeed{});
     ASSERT_EQ(seed.result, Result::kAck);
     EXPECT_NE(std::get<SeedPayload>(seed.payload).seed, 0u);
     const Response key =
         send(SendKey{~compute_key(test::test_secret(), std::get<SeedPayload>(seed.payload).seed)});
     EXPECT_EQ(key.result, Result::kNackWrongKey);
-    EXPECT_EQ(key.security_state,
-              i + 1 == kMaxFailedKeys ? SecurityState::kLockedOut : SecurityState::kLocked);
+    EXPECT_EQ(key.security_state, i + 1 == security::kMaxFailedKeys
+                                      ? security::SecurityState::kLockedOut
+                                      : security::SecurityState::kLocked);
   }
   const Response seed = send(RequestSeed{});
   EXPECT_EQ(seed.result, Result::kNackLockedOut);
   EXPECT_EQ(std::get<SeedPayload>(seed.payload).seed, 0u);
   expect_refused(SendKey{0}, Result::kNackLockedOut);
   expect_refused(StartCalibration{Method::kEllipse, 3, 0}, Result::kNackLocked);
-  clock_.advance(kLockoutDuration);
+  clock_.advance(security::kLockoutDuration);
   unlock();
 }
 
@@ -211,14 +212,14 @@ TEST_F(Machine, SeedWhileUnlockedIsZero) {
   const Response r = send(RequestSeed{});
   EXPECT_EQ(r.result, Result::kAck);
   EXPECT_EQ(std::get<SeedPayload>(r.payload).seed, 0u);
-  EXPECT_EQ(r.security_state, SecurityState::kUnlocked);
+  EXPECT_EQ(r.security_state, security::SecurityState::kUnlocked);
 }
 
 TEST_F(Machine, InsecureModeAllowsEverythingAndSaysSo) {
   make_machine(/*secured=*/false);
   const Response r = send(StartCalibration{Method::kEllipse, 1, 0});
   EXPECT_EQ(r.result, Result::kAck);
-  EXPECT_EQ(r.security_state, SecurityState::kDisabled);
+  EXPECT_EQ(r.security_state, security::SecurityState::kDisabled);
   clock_.advance(std::chrono::hours(2));
   EXPECT_EQ(send(Finish{}).result, Result::kAck);
 }
@@ -613,7 +614,7 @@ TEST_F(Machine, RejectAnswersWithCurrentStatesAndChangesNothing) {
   EXPECT_EQ(std::get<RejectedPayload>(r.payload), (RejectedPayload{0x55}));
   EXPECT_EQ(r.result, Result::kNackUnknownCommand);
   EXPECT_EQ(r.cal_state, CalState::kCollecting);
-  EXPECT_EQ(r.security_state, SecurityState::kUnlocked);
+  EXPECT_EQ(r.security_state, security::SecurityState::kUnlocked);
   // A command code (here with the wrong length) is answered under its own code.
   machine_->reject(10, Result::kNackBadLength);
   r = sink_.responses.back();
@@ -632,9 +633,9 @@ TEST_F(Machine, RejectAnswersWithCurrentStatesAndChangesNothing) {
 
 /// A whole session with a real worker thread and a sampling thread running all the time.
 TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
-  ManualClock clock;
+  security::ManualClock clock;
   test::ScriptedRandom random;
-  SecuritySession security = SecuritySession::disabled(clock, random);
+  security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   test::TempDir dir;
   PosixFileSystem fs;
   CalibrationStore store(dir.file("cal.json"), fs);

@@ -111,9 +111,9 @@ class MachineFixture : public ::testing::Test {
 
   void make_machine(bool secured = true) {
     machine_.reset();
-    security_ =
-        std::make_unique<SecuritySession>(secured ? SecuritySession(test_secret(), clock_, random_)
-                                                  : SecuritySession::disabled(clock_, random_));
+    security_ = std::make_unique<security::SecuritySession>(
+        secured ? security::SecuritySession(test_secret(), clock_, random_)
+                : security::SecuritySession::disabled(clock_, random_));
     machine_ = std::make_unique<CommandStateMachine>(engine_, store_, *security_, jobs_, sink_,
                                                      clock_, initial_, config());
     sample_tick();
@@ -153,8 +153,8 @@ class MachineFixture : public ::testing::Test {
     const Response seed = send(RequestSeed{});
     ASSERT_EQ(seed.result, Result::kAck);
     const std::uint32_t s = std::get<SeedPayload>(seed.payload).seed;
-    ASSERT_EQ(send(SendKey{compute_key(test_secret(), s)}).result, Result::kAck);
-    ASSERT_EQ(machine_->security_state(), SecurityState::kUnlocked);
+    ASSERT_EQ(send(SendKey{security::compute_key(test_secret(), s)}).result, Result::kAck);
+    ASSERT_EQ(machine_->security_state(), security::SecurityState::kUnlocked);
   }
   void start(Method method = Method::kEllipse, std::uint8_t revolutions = 3) {
     ASSERT_EQ(send(StartCalibration{method, revolutions, 0}).result, Result::kAck);
@@ -176,7 +176,7 @@ class MachineFixture : public ::testing::Test {
     ASSERT_EQ(machine_->state(), CalState::kSaved);
   }
 
-  ManualClock clock_;
+  security::ManualClock clock_;
   ScriptedRandom random_;
   TempDir dir_;
   FaultInjectingFileSystem fs_;
@@ -186,7 +186,7 @@ class MachineFixture : public ::testing::Test {
   ManualJobRunner jobs_;
   RecordingSink sink_;
   std::vector<std::string> log_;
-  std::unique_ptr<SecuritySession> security_;
+  std::unique_ptr<security::SecuritySession> security_;
   std::unique_ptr<CommandStateMachine> machine_;
 };
 

@@ -34,9 +34,9 @@ TEST(SamplingPath, CounterCounts) {
 }
 
 TEST(SamplingPath, NoAllocationPerSample) {
-  ManualClock clock;
+  security::ManualClock clock;
   test::ScriptedRandom random;
-  SecuritySession security = SecuritySession::disabled(clock, random);
+  security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   test::TempDir dir;
   PosixFileSystem fs;
   CalibrationStore store(dir.file("cal.json"), fs);

@@ -84,8 +84,8 @@ TEST_P(StateTable, CommandInState) {
   reach(kColumnState[col],
         p.column == Column::kCollectingMultipoint ? Method::kMultipoint : Method::kEllipse);
   if (p.locked) {
-    clock_.advance(kUnlockTimeout);  // the unlock expires
-    ASSERT_EQ(machine_->security_state(), SecurityState::kLocked);
+    clock_.advance(security::kUnlockTimeout);  // the unlock expires
+    ASSERT_EQ(machine_->security_state(), security::SecurityState::kLocked);
   }
   ASSERT_EQ(machine_->state(), kColumnState[col]);
   sample_tick();  // the sampling side is up to date with the calibration in effect

@@ -89,7 +89,7 @@ int run_simple(Context& ctx) {
 
 int run_unlock(Context& ctx) {
   const auto started = ctx.session.link().now();
-  const auto give_up = started + kLockoutDuration + 2s;
+  const auto give_up = started + security::kLockoutDuration + 2s;
   for (;;) {
     auto outcome = unlock(ctx.session, *ctx.secret);
     if (!outcome) return report_failure(ctx, outcome.error());
@@ -105,7 +105,8 @@ int run_unlock(Context& ctx) {
     // Waiting out a lock-out: it began at most kLockoutDuration before the first refusal.
     const auto now = ctx.session.link().now();
     if (now >= give_up) return report_refusal(ctx, sent, a);
-    const auto left = std::chrono::ceil<std::chrono::seconds>(started + kLockoutDuration - now);
+    const auto left =
+        std::chrono::ceil<std::chrono::seconds>(started + security::kLockoutDuration - now);
     ctx.note("{}: waiting (at most {} s left)", a.result_name, std::max<long>(left.count(), 0));
     auto ev = ctx.session.next_unasked(now + 1s);
     if (!ev) return report_failure(ctx, ev.error());
@@ -360,7 +361,7 @@ int run_on(const Options& options, Console& console, const protocol::dbc::Databa
   Session session(link, *protocol, options.timeout);
   detail::Context ctx{options, console, database, *protocol, session, std::nullopt};
   if (!options.key_file.empty()) {
-    auto secret = load_secret_file(options.key_file);
+    auto secret = security::load_secret_file(options.key_file);
     if (!secret) {
       ctx.note("{}", secret.error());
       return kExitUsage;
@@ -369,7 +370,7 @@ int run_on(const Options& options, Console& console, const protocol::dbc::Databa
     // libcrypto loads its configuration and providers at the first HMAC (65-330 ms in a loaded
     // UML guest, far longer than an answer's round trip): done here, in the start-up, so that
     // no wait for the gateway and no step between an answer and the next request carries it.
-    (void)compute_key(*ctx.secret, 0);
+    (void)security::compute_key(*ctx.secret, 0);
   }
   session.set_frame_observer([&](const protocol::CanFrame&, WallTime) { ++ctx.frames_heard; });
   switch (options.command) {

@@ -23,7 +23,7 @@ struct Context {
   const protocol::dbc::Database& database;
   const CalProtocol& protocol;
   Session& session;
-  std::optional<Secret> secret;
+  std::optional<security::Secret> secret;
   bool unlocked = false;           ///< this run unlocked (or found it unlocked)
   std::uint64_t frames_heard = 0;  ///< frames of any watched id
   std::uint64_t answers_heard = 0;

@@ -10,7 +10,7 @@ namespace {
 
 std::string words(std::string_view command, std::string_view result, std::string_view cal_state,
                   std::string_view security_state, const LockoutKnowledge& lockout) {
-  const long lockout_s = kLockoutDuration.count();
+  const long lockout_s = security::kLockoutDuration.count();
   if (result == "NACK_UNKNOWN_COMMAND")
     return fmt::format(
         "the gateway does not implement {} (an older gateway, or a DBC of another "
@@ -44,20 +44,20 @@ std::string words(std::string_view command, std::string_view result, std::string
       return fmt::format(
           "the key does not fit the seed (wrong key file?); that was the {}rd "
           "wrong key in a row: LOCKED_OUT, seeds and keys are refused for {} s",
-          kMaxFailedKeys, lockout_s);
+          security::kMaxFailedKeys, lockout_s);
     return fmt::format(
         "the key does not fit the seed (wrong key file?); the {}rd wrong key in a "
         "row locks the gateway out for {} s",
-        kMaxFailedKeys, lockout_s);
+        security::kMaxFailedKeys, lockout_s);
   }
   if (result == "NACK_LOCKED_OUT") {
     if (lockout.left)
-      return fmt::format("LOCKED_OUT after {} wrong keys in a row: {} s left", kMaxFailedKeys,
-                         lockout.left->count());
+      return fmt::format("LOCKED_OUT after {} wrong keys in a row: {} s left",
+                         security::kMaxFailedKeys, lockout.left->count());
     return fmt::format(
         "LOCKED_OUT after {} wrong keys in a row: at most {} s left (the gateway "
         "does not say how long; `unlock --wait` waits it out)",
-        kMaxFailedKeys, lockout_s);
+        security::kMaxFailedKeys, lockout_s);
   }
   if (result == "NACK_STORAGE_ERROR") {
     if (command == "LOAD")

@@ -123,12 +123,12 @@ std::expected<SessionEvent, Failure> Session::next_unasked(SteadyTime deadline, 
   }
 }
 
-std::expected<UnlockOutcome, Failure> unlock(Session& session, const Secret& secret) {
+std::expected<UnlockOutcome, Failure> unlock(Session& session, const security::Secret& secret) {
   auto seed = session.request({"REQUEST_SEED", {}});
   if (!seed) return std::unexpected(seed.error());
   if (!seed->answer.ack) return UnlockOutcome{false, *seed};
   if (seed->answer.seed.value_or(0) == 0) return UnlockOutcome{true, *seed};
-  const auto key = try_compute_key(secret, *seed->answer.seed);
+  const auto key = security::try_compute_key(secret, *seed->answer.seed);
   if (!key)
     return std::unexpected(Failure{Failure::Kind::kUsage, LinkFailure::Kind::kIo,
                                    "libcrypto cannot compute HMAC-SHA256 (broken OpenSSL "

@@ -104,10 +104,10 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(Unlock, SendsRequestSeedThenTheHmacKeyBigEndian) {
   const std::string key_file = testing::write_key_file();
-  const auto secret = load_secret_file(key_file);
+  const auto secret = security::load_secret_file(key_file);
   ASSERT_TRUE(secret) << secret.error();
   constexpr std::uint32_t kSeed = 0xDEADBEEF;
-  const std::uint32_t key = compute_key(*secret, kSeed);
+  const std::uint32_t key = security::compute_key(*secret, kSeed);
   FakeGateway gw;
   gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
     if (f.data[0] == 11)

@@ -34,7 +34,7 @@ void Pipeline::process(const calib::Sample& s) noexcept {
   have_output_ = true;
   if (machine_ != nullptr)
     machine_->observe(s, last_.angle_deg, processor_.measured_deg(), last_.valid,
-                      MonotonicTime(std::chrono::nanoseconds(tick_now_ns_)));
+                      security::MonotonicTime(std::chrono::nanoseconds(tick_now_ns_)));
   angle_flags_ |= last_.flags;
   diag_flags_ |= last_.flags;
   if (!last_.valid) ++counters_.invalid_samples;

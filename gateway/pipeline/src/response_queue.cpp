@@ -38,7 +38,7 @@ void ResponseQueue::send(const Response& response) noexcept {
 
 void ResponseQueue::flush() noexcept {
   if (count_ == 0) return;
-  const MonotonicTime now = clock_->now();
+  const security::MonotonicTime now = clock_->now();
   while (count_ > 0) {
     Entry& e = ring_[head_];
     if (now - e.since > max_age_) {

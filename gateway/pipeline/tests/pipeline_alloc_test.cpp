@@ -59,12 +59,12 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
 
   test::RecordingTransmitter tx;
   tx.record = false;
-  SteadyClock clock;
-  SystemRandom random;
+  security::SteadyClock clock;
+  security::SystemRandom random;
   PosixFileSystem fs;
   CalibrationStore store((dir / "cal.json").string(), fs);
   const LoadResult loaded = store.load();
-  SecuritySession security = SecuritySession::disabled(clock, random);
+  security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   CalibCoreEngine engine;
   ResponseQueue responses(*codec, tx, clock);
   WorkerThread worker;

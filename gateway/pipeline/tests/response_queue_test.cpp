@@ -31,7 +31,7 @@ Response read_parameter_ack(std::uint8_t index) {
 
 TEST(ResponseQueue, SentAtOnceWhenTheQueueAcceptsIt) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
   q.send(read_parameter_ack(1));
   ASSERT_EQ(tx.frames.size(), 1u);
@@ -43,7 +43,7 @@ TEST(ResponseQueue, SentAtOnceWhenTheQueueAcceptsIt) {
 
 TEST(ResponseQueue, RefusedResponsesAreRetriedInOrder) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
   tx.result = can::SendResult::queue_full;
   q.send(read_parameter_ack(1));
@@ -67,7 +67,7 @@ TEST(ResponseQueue, RefusedResponsesAreRetriedInOrder) {
 
 TEST(ResponseQueue, OldResponsesExpireCounted) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock, std::chrono::milliseconds(1000));
   tx.result = can::SendResult::queue_full;
   q.send(read_parameter_ack(1));
@@ -83,7 +83,7 @@ TEST(ResponseQueue, OldResponsesExpireCounted) {
 
 TEST(ResponseQueue, FullQueueDropsTheOldestCounted) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
   tx.result = can::SendResult::queue_full;
   for (unsigned i = 0; i < ResponseQueue::kCapacity + 3; ++i)

@@ -14,7 +14,7 @@
 #include <cstring>
 #include <system_error>
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 namespace {
 
 constexpr std::size_t kKeyFileMaxBytes = 4096;
@@ -160,4 +160,4 @@ std::uint32_t compute_key(const Secret& secret, std::uint32_t seed) noexcept {
   return try_compute_key(secret, seed).value_or(0);
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

@@ -6,7 +6,7 @@
 
 #include <cerrno>
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 
 std::string_view to_string(SecurityState state) noexcept {
   switch (state) {
@@ -125,4 +125,4 @@ void SecuritySession::note_activity() noexcept {
   if (unlocked_) last_activity_ = now;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

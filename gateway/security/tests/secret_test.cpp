@@ -12,7 +12,7 @@
 
 #include "gateway/security/tests/security_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 namespace {
 
 constexpr std::string_view kHex16 = "00112233445566778899aabbccddeeff";
@@ -144,4 +144,4 @@ TEST_F(KeyFile, FileOfAnotherUserIsRefused) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

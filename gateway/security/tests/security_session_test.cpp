@@ -9,7 +9,7 @@
 
 #include "gateway/security/tests/security_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::security {
 namespace {
 
 using std::chrono::milliseconds;
@@ -230,4 +230,4 @@ TEST(SecurityStateNames, MatchTheDbc) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::security

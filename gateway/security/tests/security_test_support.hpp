@@ -12,7 +12,7 @@
 namespace agw::gateway::test {
 
 /// Returns the queued values in order, then counts up from 0x1000 (never repeats).
-class ScriptedRandom final : public RandomSource {
+class ScriptedRandom final : public security::RandomSource {
  public:
   std::deque<std::uint32_t> queue;
   bool fail = false;
@@ -30,10 +30,10 @@ class ScriptedRandom final : public RandomSource {
   std::uint32_t next_ = 0x1000;
 };
 
-inline Secret test_secret() {
+inline security::Secret test_secret() {
   static constexpr std::uint8_t kBytes[] = {0x00, 0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77,
                                             0x88, 0x99, 0xaa, 0xbb, 0xcc, 0xdd, 0xee, 0xff};
-  return Secret(kBytes);
+  return security::Secret(kBytes);
 }
 
 }  // namespace agw::gateway::test
