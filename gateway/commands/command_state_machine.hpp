@@ -94,9 +94,9 @@ class CommandStateMachine {
  public:
   /// `initial` is the store's load() at start-up: its calibration is put in effect; a
   /// calibration_invalid() result sets the CalibrationInvalid indication.
-  CommandStateMachine(CalibrationEngine& engine, CalibrationStore& store,
+  CommandStateMachine(CalibrationEngine& engine, store::CalibrationStore& store,
                       security::SecuritySession& security, JobRunner& jobs, ResponseSink& sink,
-                      const security::MonotonicClock& clock, const LoadResult& initial,
+                      const security::MonotonicClock& clock, const store::LoadResult& initial,
                       CommandMachineConfig config = {});
   ~CommandStateMachine() = default;
   CommandStateMachine(const CommandStateMachine&) = delete;
@@ -132,7 +132,7 @@ class CommandStateMachine {
     std::expected<FitOutcome, FitRefusal> outcome;
   };
   struct SaveDone {
-    std::expected<std::uint64_t, SaveError> outcome;
+    std::expected<std::uint64_t, store::SaveError> outcome;
     calib::Calibration saved;
   };
   using JobResult = std::variant<FitDone, SaveDone>;
@@ -181,7 +181,7 @@ class CommandStateMachine {
   [[nodiscard]] SampleObservation latest_observation();
 
   CalibrationEngine* engine_;
-  CalibrationStore* store_;
+  store::CalibrationStore* store_;
   security::SecuritySession* security_;
   JobRunner* jobs_;
   ResponseSink* sink_;

@@ -27,7 +27,7 @@
 #include "calib/types.hpp"
 #include "gateway/store/file_system.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::store {
 
 inline constexpr std::uint32_t kStoreFormatVersion = 1;
 inline constexpr std::string_view kStoreFormatName = "agw-calibration";
@@ -112,4 +112,4 @@ class CalibrationStore {
 /// arrays, direction ±1, positive amplitudes, table ascending in [0, 360), orders ≥ 1).
 [[nodiscard]] std::string validate_calibration(const calib::Calibration& calibration);
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::store

@@ -12,7 +12,7 @@
 #include <string>
 #include <system_error>
 
-namespace agw::gateway {
+namespace agw::gateway::store {
 
 class FileSystem {
  public:
@@ -58,4 +58,4 @@ class PosixFileSystem final : public FileSystem {
                                                         std::size_t max_bytes) override;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::store

@@ -81,9 +81,9 @@ struct GatewayDaemon::Parts {
   std::unique_ptr<SocketTransmitter> tx;
   security::SteadyClock clock;
   security::SystemRandom random;
-  PosixFileSystem fs;
-  std::unique_ptr<CalibrationStore> store;
-  LoadResult loaded;
+  store::PosixFileSystem fs;
+  std::unique_ptr<store::CalibrationStore> store;
+  store::LoadResult loaded;
   std::optional<security::SecuritySession> security;
   std::unique_ptr<CalibCoreEngine> engine;
   std::unique_ptr<ResponseQueue> responses;
@@ -468,15 +468,15 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   }
 
   // ---- persistence
-  p->store = std::make_unique<CalibrationStore>(c.store_path, p->fs);
+  p->store = std::make_unique<store::CalibrationStore>(c.store_path, p->fs);
   p->loaded = p->store->load();
   switch (p->loaded.status) {
-    case LoadStatus::kLoaded:
+    case store::LoadStatus::kLoaded:
       log.notice("calibration loaded from {} (generation {}{})", c.store_path,
                  p->loaded.stored.generation,
                  p->loaded.stored.calibration.calibrated ? "" : ", defaults");
       break;
-    case LoadStatus::kMissing:
+    case store::LoadStatus::kMissing:
       log.notice("no stored calibration at {}: defaults in use (NOT_CALIBRATED)", c.store_path);
       break;
     default:

@@ -36,10 +36,11 @@ Result fit_nack(FitFailure f) noexcept {
 
 }  // namespace
 
-CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, CalibrationStore& store,
+CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, store::CalibrationStore& store,
                                          security::SecuritySession& security, JobRunner& jobs,
                                          ResponseSink& sink, const security::MonotonicClock& clock,
-                                         const LoadResult& initial, CommandMachineConfig config)
+                                         const store::LoadResult& initial,
+                                         CommandMachineConfig config)
     : engine_(&engine),
       store_(&store),
       security_(&security),
@@ -51,10 +52,10 @@ CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, CalibrationS
       from_sampling_(std::make_unique<TripleBuffer<TimedObservation>>()),
       mailbox_(std::make_shared<Mailbox>()) {
   mailbox_->wake = config_.wake;
-  store_generation_ = initial.status == LoadStatus::kLoaded ? initial.stored.generation : 0;
+  store_generation_ = initial.status == store::LoadStatus::kLoaded ? initial.stored.generation : 0;
   set_invalid(initial.calibration_invalid());
-  put_in_effect(initial.status == LoadStatus::kLoaded ? initial.stored.calibration
-                                                      : calib::Calibration{});
+  put_in_effect(initial.status == store::LoadStatus::kLoaded ? initial.stored.calibration
+                                                             : calib::Calibration{});
 }
 
 // ---- helpers -------------------------------------------------------------------------------
@@ -255,7 +256,7 @@ std::optional<Response> CommandStateMachine::on(const Save&) {
   const auto code = Save::kCode;
   if (auto refused = gate(true, false)) return respond(code, *refused);
   const calib::Calibration to_save = in_effect_;
-  CalibrationStore* store = store_;
+  store::CalibrationStore* store = store_;
   submit(Job::kSave, [store, to_save]() -> JobResult {
     return SaveDone{store->save(to_save), to_save};
   });
@@ -266,11 +267,11 @@ std::optional<Response> CommandStateMachine::on(const Load&) {
   const auto code = Load::kCode;
   if (auto refused = gate(true, false)) return respond(code, *refused);
   // Synchronous: a read of a small file. Refused results change nothing.
-  const LoadResult loaded = store_->load();
+  const store::LoadResult loaded = store_->load();
   switch (loaded.status) {
-    case LoadStatus::kLoaded:
+    case store::LoadStatus::kLoaded:
       break;
-    case LoadStatus::kMissing:
+    case store::LoadStatus::kMissing:
       log(fmt::format("LOAD refused: {}", loaded.message));
       return respond(code, Result::kNackNoStoredCalibration);
     default:

@@ -45,7 +45,7 @@ TEST_F(Machine, StartsIdleWithTheStoredCalibration) {
 }
 
 TEST_F(Machine, CorruptStoreStartsWithDefaultsAndInvalidFlag) {
-  initial_ = decode_calibration_file("garbage", "x");
+  initial_ = store::decode_calibration_file("garbage", "x");
   make_machine();
   EXPECT_TRUE(machine_->calibration_invalid());
   EXPECT_EQ(machine_->in_effect(), calib::Calibration{});
@@ -530,10 +530,10 @@ TEST_F(Machine, SaveWritesTheCalibrationInEffect) {
   const calib::Calibration expected = machine_->in_effect();
   ASSERT_EQ(send(Save{}).result, Result::kAck);
   EXPECT_EQ(machine_->state(), CalState::kSaved);
-  PosixFileSystem real;
-  CalibrationStore reader(dir_.file("cal.json"), real);
-  const LoadResult r = reader.load();
-  ASSERT_EQ(r.status, LoadStatus::kLoaded) << r.message;
+  store::PosixFileSystem real;
+  store::CalibrationStore reader(dir_.file("cal.json"), real);
+  const store::LoadResult r = reader.load();
+  ASSERT_EQ(r.status, store::LoadStatus::kLoaded) << r.message;
   EXPECT_EQ(r.stored.calibration, expected);
   EXPECT_EQ(r.stored.generation, 2u);
 }
@@ -562,8 +562,8 @@ TEST_F(Machine, FailedSaveIsAStorageErrorAndChangesNothing) {
         test::FaultStep::kRename}) {
     SCOPED_TRACE(static_cast<int>(step));
     {
-      PosixFileSystem real;
-      CalibrationStore writer(dir_.file("cal.json"), real);
+      store::PosixFileSystem real;
+      store::CalibrationStore writer(dir_.file("cal.json"), real);
       ASSERT_TRUE(writer.save(test::stored_calibration()));
     }
     make_machine();
@@ -576,8 +576,8 @@ TEST_F(Machine, FailedSaveIsAStorageErrorAndChangesNothing) {
     EXPECT_NE(log_.back().find("SAVE failed"), std::string::npos) << log_.back();
     fs_.fail_step = test::FaultStep::kNone;
     // The old file is intact and still loads.
-    PosixFileSystem real;
-    CalibrationStore reader(dir_.file("cal.json"), real);
+    store::PosixFileSystem real;
+    store::CalibrationStore reader(dir_.file("cal.json"), real);
     EXPECT_EQ(reader.load().stored.calibration, test::stored_calibration());
     // A retry works.
     EXPECT_EQ(send(Save{}).result, Result::kAck);
@@ -637,8 +637,8 @@ TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
   test::ScriptedRandom random;
   security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   test::TempDir dir;
-  PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  store::PosixFileSystem fs;
+  store::CalibrationStore store(dir.file("cal.json"), fs);
   test::FakeEngine engine;
   test::RecordingSink sink;
   std::atomic<int> wakes{0};

@@ -101,11 +101,11 @@ inline calib::Calibration stored_calibration() {
 class MachineFixture : public ::testing::Test {
  protected:
   MachineFixture() {
-    PosixFileSystem real;
-    CalibrationStore writer(dir_.file("cal.json"), real);
+    store::PosixFileSystem real;
+    store::CalibrationStore writer(dir_.file("cal.json"), real);
     EXPECT_TRUE(writer.save(stored_calibration()));
     initial_ = store_.load();
-    EXPECT_EQ(initial_.status, LoadStatus::kLoaded) << initial_.message;
+    EXPECT_EQ(initial_.status, store::LoadStatus::kLoaded) << initial_.message;
     make_machine();
   }
 
@@ -180,8 +180,8 @@ class MachineFixture : public ::testing::Test {
   ScriptedRandom random_;
   TempDir dir_;
   FaultInjectingFileSystem fs_;
-  CalibrationStore store_{dir_.file("cal.json"), fs_};
-  LoadResult initial_;
+  store::CalibrationStore store_{dir_.file("cal.json"), fs_};
+  store::LoadResult initial_;
   FakeEngine engine_;
   ManualJobRunner jobs_;
   RecordingSink sink_;

@@ -38,8 +38,8 @@ TEST(SamplingPath, NoAllocationPerSample) {
   test::ScriptedRandom random;
   security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   test::TempDir dir;
-  PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  store::PosixFileSystem fs;
+  store::CalibrationStore store(dir.file("cal.json"), fs);
   CalibCoreEngine engine(CalibCoreEngineConfig{4096});  // small: the decimation path runs too
   test::RecordingSink sink;
   test::ManualJobRunner jobs;

@@ -61,9 +61,9 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   tx.record = false;
   security::SteadyClock clock;
   security::SystemRandom random;
-  PosixFileSystem fs;
-  CalibrationStore store((dir / "cal.json").string(), fs);
-  const LoadResult loaded = store.load();
+  store::PosixFileSystem fs;
+  store::CalibrationStore store((dir / "cal.json").string(), fs);
+  const store::LoadResult loaded = store.load();
   security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   CalibCoreEngine engine;
   ResponseQueue responses(*codec, tx, clock);

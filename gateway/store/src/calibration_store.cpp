@@ -14,7 +14,7 @@
 
 #include "calib/io/params_json.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::store {
 namespace {
 
 using nlohmann::json;
@@ -409,4 +409,4 @@ std::expected<std::uint64_t, SaveError> CalibrationStore::save(const calib::Cali
   return generation;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::store

@@ -8,7 +8,7 @@
 
 #include "gateway/store/file_system.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::store {
 namespace {
 
 std::error_code last_error() noexcept {
@@ -114,4 +114,4 @@ std::expected<std::string, std::error_code> PosixFileSystem::read_file(const std
   return text;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::store

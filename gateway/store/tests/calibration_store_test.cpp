@@ -10,7 +10,7 @@
 
 #include "gateway/store/tests/store_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::store {
 namespace {
 
 using test::FaultInjectingFileSystem;
@@ -268,4 +268,4 @@ TEST(CalibrationStore, FailedFirstSaveLeavesNoFile) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::store

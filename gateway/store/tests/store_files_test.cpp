@@ -14,7 +14,7 @@
 #include "gateway/store/calibration_store.hpp"
 #include "gateway/store/tests/store_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::store {
 namespace {
 
 using test::TempDir;
@@ -206,4 +206,4 @@ TEST_F(StoreFiles, WriterKilledDuringSavesLeavesOldOrNew) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::store

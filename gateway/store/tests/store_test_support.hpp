@@ -113,7 +113,7 @@ enum class FaultStep {
 };
 
 /// The real file system, except that one step fails with a chosen errno.
-class FaultInjectingFileSystem final : public FileSystem {
+class FaultInjectingFileSystem final : public store::FileSystem {
  public:
   FaultStep fail_step = FaultStep::kNone;
   int fail_errno = EIO;
@@ -166,7 +166,7 @@ class FaultInjectingFileSystem final : public FileSystem {
 
  private:
   [[nodiscard]] std::error_code err() const { return {fail_errno, std::system_category()}; }
-  PosixFileSystem real_;
+  store::PosixFileSystem real_;
 };
 
 }  // namespace agw::gateway::test
