@@ -90,7 +90,7 @@ class Pipeline {
 
   /// `machine` (may be null: then `initial` stays in effect), `responses` and `timing` may be
   /// null. Everything must outlive the pipeline.
-  Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, SampleSource& source,
+  Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, source::SampleSource& source,
            CanTransmitter& tx, CommandStateMachine* machine, const calib::Calibration& initial,
            ResponseQueue* responses = nullptr, FrameTimingRecorder* timing = nullptr) noexcept;
 
@@ -124,7 +124,7 @@ class Pipeline {
 
   PipelineConfig config_;
   CyclicFrameEncoder* frames_;
-  SampleSource* source_;
+  source::SampleSource* source_;
   CanTransmitter* tx_;
   CommandStateMachine* machine_;
   ResponseQueue* responses_;

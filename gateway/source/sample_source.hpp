@@ -23,7 +23,7 @@
 
 #include "calib/types.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source {
 
 /// Errors every source may return from read() (category "agw.source"). Device-specific codes
 /// (e.g. hw::HwErrc) have their own categories.
@@ -80,7 +80,7 @@ class SampleSource {
   }
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source
 
 template <>
-struct std::is_error_code_enum<agw::gateway::SourceErrc> : std::true_type {};
+struct std::is_error_code_enum<agw::gateway::source::SourceErrc> : std::true_type {};

@@ -75,7 +75,7 @@ struct GatewayDaemon::Parts {
   dbc::Database database;
   std::optional<CyclicFrameEncoder> frames;
   std::optional<CommandFrameCodec> commands;
-  std::unique_ptr<SampleSource> source;
+  std::unique_ptr<source::SampleSource> source;
   can::CanSocket socket;
   can::InterfaceMonitor monitor;
   std::unique_ptr<SocketTransmitter> tx;
@@ -315,7 +315,7 @@ struct GatewayDaemon::Parts {
     seen.late_frames = pc.late_frames;
     seen.backlog_ticks = pc.backlog_ticks;
 
-    const SourceCounters sc = source->counters();
+    const source::SourceCounters sc = source->counters();
     if (sc.overruns > seen.overruns)
       log->warning("{}: {} samples lost or skipped (the process fell behind)", source->name(),
                    sc.overruns - seen.overruns);

@@ -8,8 +8,8 @@
 #include <span>
 
 namespace agw::gateway {
-Pipeline::Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, SampleSource& source,
-                   CanTransmitter& tx, CommandStateMachine* machine,
+Pipeline::Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames,
+                   source::SampleSource& source, CanTransmitter& tx, CommandStateMachine* machine,
                    const calib::Calibration& initial, ResponseQueue* responses,
                    FrameTimingRecorder* timing) noexcept
     : config_(config),
@@ -79,7 +79,7 @@ TickOutcome Pipeline::tick(const TickTime& time) noexcept {
     const std::size_t want = std::min(kReadChunk, config_.max_samples_per_tick - taken);
     const auto r = source_->read(std::span<calib::Sample>(buffer_.data(), want), now_ns);
     if (!r) {
-      if (r.error() == make_error_code(SourceErrc::kEndOfStream)) {
+      if (r.error() == make_error_code(source::SourceErrc::kEndOfStream)) {
         ended_ = true;
       } else {
         ++counters_.source_errors;

@@ -22,7 +22,7 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kT0 = 1'000'000 * kMs;  // an arbitrary CLOCK_MONOTONIC start
 
 struct Rig {
-  explicit Rig(SampleSource& source, PipelineConfig config = {}, CyclicFrameOptions fo = {},
+  explicit Rig(source::SampleSource& source, PipelineConfig config = {}, CyclicFrameOptions fo = {},
                FrameTimingRecorder* timing = nullptr)
       : frames(test::project_encoder(fo)),
         pipeline(config, frames, source, tx, nullptr, calib::Calibration{}, nullptr, timing) {}
@@ -277,16 +277,16 @@ TEST(Pipeline, SecurityDisabledBit) {
 }
 
 TEST(Pipeline, EndOfStreamIsReported) {
-  class Ending final : public SampleSource {
+  class Ending final : public source::SampleSource {
    public:
     std::string_view name() const noexcept override { return "ending"; }
     std::error_code start(std::string&) override { return {}; }
     void stop() noexcept override {}
     std::expected<std::size_t, std::error_code> read(std::span<calib::Sample>,
                                                      std::int64_t) noexcept override {
-      return std::unexpected(make_error_code(SourceErrc::kEndOfStream));
+      return std::unexpected(make_error_code(source::SourceErrc::kEndOfStream));
     }
-    SourceCounters counters() const noexcept override { return {}; }
+    source::SourceCounters counters() const noexcept override { return {}; }
   } source;
   Rig rig(source);
   EXPECT_EQ(rig.pipeline.tick(kT0), TickOutcome::kEndOfStream);

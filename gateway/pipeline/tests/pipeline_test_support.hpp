@@ -99,7 +99,7 @@ class RecordingTransmitter final : public CanTransmitter {
 
 /// An ideal sensor turning at `speed_dps` (samples every `period_s`), on the sample's t_s =
 /// time since the first read; `stop_after_s` ends the stream (nothing more delivered).
-class ScriptedSource final : public SampleSource {
+class ScriptedSource final : public source::SampleSource {
  public:
   double speed_dps = 360.0;
   double period_s = 1e-4;
@@ -128,7 +128,7 @@ class ScriptedSource final : public SampleSource {
     counters_.samples += n;
     return n;
   }
-  [[nodiscard]] SourceCounters counters() const noexcept override { return counters_; }
+  [[nodiscard]] source::SourceCounters counters() const noexcept override { return counters_; }
   [[nodiscard]] std::int64_t sample_time_ns(const calib::Sample& s) const noexcept override {
     return epoch_ns_ + static_cast<std::int64_t>(std::llround(s.t_s * 1e9));
   }
@@ -154,7 +154,7 @@ class ScriptedSource final : public SampleSource {
   bool have_epoch_ = false;
   std::int64_t epoch_ns_ = 0;
   std::uint64_t next_ = 0;
-  SourceCounters counters_{};
+  source::SourceCounters counters_{};
 };
 
 /// Physical value of `signal` in a frame of `codec`'s message.

@@ -1,6 +1,6 @@
-// gateway/source/hw/hw_source.hpp — the real TMAG6180/TMAG6181 behind gateway::SampleSource:
-// the four analog outputs through an IIO ADC, Q0/Q1 and TURNS through GPIO lines, mapped onto
-// calib::Sample's convention (pin_mapping.hpp).
+// gateway/source/hw/hw_source.hpp — the real TMAG6180/TMAG6181 behind
+// gateway::source::SampleSource: the four analog outputs through an IIO ADC, Q0/Q1 and TURNS
+// through GPIO lines, mapped onto calib::Sample's convention (pin_mapping.hpp).
 //
 // Contract (in addition to SampleSource's):
 //  - start() fails with a message naming exactly what is missing: the sysfs path, the scan
@@ -42,7 +42,7 @@
 
 namespace agw::gateway::hw {
 
-class HwSource final : public SampleSource {
+class HwSource final : public source::SampleSource {
  public:
   using ChipOpener = std::function<std::expected<std::unique_ptr<GpioChip>, std::error_code>(
       std::string_view chip, std::string& what)>;
@@ -57,7 +57,7 @@ class HwSource final : public SampleSource {
   [[nodiscard]] int poll_fd() const noexcept override;
   std::expected<std::size_t, std::error_code> read(std::span<calib::Sample> out,
                                                    std::int64_t now_ns) noexcept override;
-  [[nodiscard]] SourceCounters counters() const noexcept override { return counters_; }
+  [[nodiscard]] source::SourceCounters counters() const noexcept override { return counters_; }
 
   [[nodiscard]] HwCounters hw_counters() const noexcept;
   /// Returns and clears the hw_flag:: bits latched since the previous call.
@@ -114,7 +114,7 @@ class HwSource final : public SampleSource {
   bool lost_ = false;
   std::int64_t next_reconnect_ns_ = 0;
 
-  SourceCounters counters_{};
+  source::SourceCounters counters_{};
   HwCounters hw_{};  ///< the ADC's and the orchestration's; hw_counters() adds the units'
   std::uint32_t flags_ = 0;
 };

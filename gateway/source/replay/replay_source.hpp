@@ -33,7 +33,7 @@ struct ReplayOptions {
   double speed = 1.0;  ///< playback speed factor (> 0)
 };
 
-class ReplaySource final : public SampleSource {
+class ReplaySource final : public source::SampleSource {
  public:
   explicit ReplaySource(ReplayOptions options);
 
@@ -42,7 +42,7 @@ class ReplaySource final : public SampleSource {
   void stop() noexcept override;
   std::expected<std::size_t, std::error_code> read(std::span<calib::Sample> out,
                                                    std::int64_t now_ns) noexcept override;
-  [[nodiscard]] SourceCounters counters() const noexcept override { return counters_; }
+  [[nodiscard]] source::SourceCounters counters() const noexcept override { return counters_; }
   [[nodiscard]] std::int64_t sample_time_ns(const calib::Sample& s) const noexcept override;
 
   [[nodiscard]] std::size_t rows() const noexcept { return samples_.size(); }
@@ -60,7 +60,7 @@ class ReplaySource final : public SampleSource {
   std::size_t next_ = 0;
   std::uint64_t loop_ = 0;
   bool ended_ = false;
-  SourceCounters counters_{};
+  source::SourceCounters counters_{};
 };
 
 }  // namespace agw::gateway

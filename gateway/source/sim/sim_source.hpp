@@ -29,7 +29,7 @@ struct SimSourceOptions {
   std::chrono::nanoseconds max_lag{std::chrono::milliseconds(200)};
 };
 
-class SimSource final : public SampleSource {
+class SimSource final : public source::SampleSource {
  public:
   explicit SimSource(calib::sim::Scenario scenario, SimSourceOptions options = {});
 
@@ -38,7 +38,7 @@ class SimSource final : public SampleSource {
   void stop() noexcept override;
   std::expected<std::size_t, std::error_code> read(std::span<calib::Sample> out,
                                                    std::int64_t now_ns) noexcept override;
-  [[nodiscard]] SourceCounters counters() const noexcept override { return counters_; }
+  [[nodiscard]] source::SourceCounters counters() const noexcept override { return counters_; }
   [[nodiscard]] std::int64_t sample_time_ns(const calib::Sample& s) const noexcept override;
 
   [[nodiscard]] const calib::sim::Truth& last_truth() const noexcept { return last_truth_; }
@@ -58,7 +58,7 @@ class SimSource final : public SampleSource {
   calib::Sample pending_{};
   calib::sim::Truth pending_truth_{};
   calib::sim::Truth last_truth_{};
-  SourceCounters counters_{};
+  source::SourceCounters counters_{};
 };
 
 }  // namespace agw::gateway

@@ -3,7 +3,7 @@
 
 #include <string>
 
-namespace agw::gateway {
+namespace agw::gateway::source {
 namespace {
 
 class SourceCategory final : public std::error_category {
@@ -27,4 +27,4 @@ const std::error_category& source_category() noexcept {
   return category;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source

@@ -205,7 +205,7 @@ bool HwSource::finish_sample(std::int64_t t_ns, TiPins& pins, calib::Sample& out
 
 std::expected<std::size_t, std::error_code> HwSource::read(std::span<calib::Sample> out,
                                                            std::int64_t now_ns) noexcept {
-  if (!started_) return std::unexpected(make_error_code(SourceErrc::kNotStarted));
+  if (!started_) return std::unexpected(make_error_code(source::SourceErrc::kNotStarted));
   if (!clock_known_) {
     clock_known_ = true;
     last_data_ns_ = now_ns;
@@ -340,12 +340,12 @@ std::expected<std::size_t, std::error_code> HwSource::read_polled(std::span<cali
 // ---------------------------------------------------------------------------- actions
 
 std::error_code HwSource::turns_action(TurnsAction a, std::int64_t now_ns) noexcept {
-  if (!started_) return SourceErrc::kNotStarted;
+  if (!started_) return source::SourceErrc::kNotStarted;
   return turns_.action(a, now_ns);
 }
 
 std::error_code HwSource::set_sleep(bool asleep, std::int64_t now_ns) noexcept {
-  if (!started_) return SourceErrc::kNotStarted;
+  if (!started_) return source::SourceErrc::kNotStarted;
   return sleep_.set(asleep, now_ns, cfg_.wake_settle.count());
 }
 

@@ -361,7 +361,7 @@ TEST_P(HwSourceStartFailure, NamesWhatIsMissing) {
     EXPECT_EQ(rig.tree.read("buffer/enable"), "0");
   }
   std::vector<calib::Sample> out(4);
-  EXPECT_EQ(src.read(out, 0).error(), make_error_code(SourceErrc::kNotStarted));
+  EXPECT_EQ(src.read(out, 0).error(), make_error_code(source::SourceErrc::kNotStarted));
 }
 
 INSTANTIATE_TEST_SUITE_P(

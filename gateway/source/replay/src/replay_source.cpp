@@ -51,10 +51,10 @@ std::int64_t ReplaySource::sample_time_ns(const calib::Sample& s) const noexcept
 
 std::expected<std::size_t, std::error_code> ReplaySource::read(std::span<calib::Sample> out,
                                                                std::int64_t now_ns) noexcept {
-  if (!started_) return std::unexpected(make_error_code(SourceErrc::kNotStarted));
+  if (!started_) return std::unexpected(make_error_code(source::SourceErrc::kNotStarted));
   if (ended_) {
     if (options_.on_end == ReplayEnd::kStop)
-      return std::unexpected(make_error_code(SourceErrc::kEndOfStream));
+      return std::unexpected(make_error_code(source::SourceErrc::kEndOfStream));
     return std::size_t{0};
   }
   if (!have_epoch_) {
@@ -84,7 +84,7 @@ std::expected<std::size_t, std::error_code> ReplaySource::read(std::span<calib::
   }
   counters_.samples += n;
   if (n == 0 && ended_ && options_.on_end == ReplayEnd::kStop)
-    return std::unexpected(make_error_code(SourceErrc::kEndOfStream));
+    return std::unexpected(make_error_code(source::SourceErrc::kEndOfStream));
   return n;
 }
 

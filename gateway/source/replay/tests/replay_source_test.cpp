@@ -77,7 +77,7 @@ TEST_F(Replay, StopReportsEndOfStreamOnceTheRowsAreDone) {
   EXPECT_EQ(*s.read(out, kT0 + 50 * kMs), 9u);
   const auto r = s.read(out, kT0 + 60 * kMs);
   ASSERT_FALSE(r.has_value());
-  EXPECT_EQ(r.error(), make_error_code(SourceErrc::kEndOfStream));
+  EXPECT_EQ(r.error(), make_error_code(source::SourceErrc::kEndOfStream));
   EXPECT_FALSE(s.read(out, kT0 + 70 * kMs).has_value());  // final
   EXPECT_TRUE(s.at_end());
 }

@@ -34,7 +34,7 @@ void SimSource::stop() noexcept {
 
 std::expected<std::size_t, std::error_code> SimSource::read(std::span<calib::Sample> out,
                                                             std::int64_t now_ns) noexcept {
-  if (!sim_) return std::unexpected(make_error_code(SourceErrc::kNotStarted));
+  if (!sim_) return std::unexpected(make_error_code(source::SourceErrc::kNotStarted));
   if (!have_epoch_) {
     epoch_ns_ = now_ns;
     have_epoch_ = true;

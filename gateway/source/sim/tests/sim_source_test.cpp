@@ -28,7 +28,7 @@ TEST(SimSource, StartValidatesTheScenario) {
   EXPECT_TRUE(s.start(what));
   EXPECT_NE(what.find("sample_rate_hz"), std::string::npos) << what;
   std::array<calib::Sample, 4> out{};
-  EXPECT_EQ(s.read(out, kT0).error(), make_error_code(SourceErrc::kNotStarted));
+  EXPECT_EQ(s.read(out, kT0).error(), make_error_code(source::SourceErrc::kNotStarted));
 }
 
 TEST(SimSource, PacedFromTheFirstReadAndIdenticalToTheSimulator) {
