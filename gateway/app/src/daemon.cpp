@@ -448,9 +448,9 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
     case SourceKind::kSim: {
       auto scenario = calib::io::load_scenario(c.sim_scenario);
       if (!scenario) return std::unexpected(fmt::format("sim: {}", scenario.error().to_string()));
-      SimSourceOptions so;
+      source::sim::SimSourceOptions so;
       so.max_lag = c.sim_max_lag;
-      p->source = std::make_unique<SimSource>(std::move(*scenario), so);
+      p->source = std::make_unique<source::sim::SimSource>(std::move(*scenario), so);
       break;
     }
     case SourceKind::kReplay:

@@ -53,7 +53,7 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
 
   auto scenario = calib::sim::named_scenario("demo");
   ASSERT_TRUE(scenario);
-  SimSource source(*scenario);
+  source::sim::SimSource source(*scenario);
   std::string what;
   ASSERT_FALSE(source.start(what)) << what;
 

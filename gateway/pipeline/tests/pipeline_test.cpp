@@ -210,7 +210,7 @@ TEST(Pipeline, DiagnosticFlagsAreLatchedBetweenDiagnosticsFrames) {
   ASSERT_TRUE(sc.has_value());
   sc->faults[0].start_s = 0.520;
   sc->faults[0].end_s = 0.525;
-  SimSource source(*sc);
+  source::sim::SimSource source(*sc);
   std::string what;
   ASSERT_FALSE(source.start(what)) << what;
   Rig rig(source);
@@ -232,7 +232,7 @@ TEST(Pipeline, DiagnosticFlagsAreLatchedBetweenDiagnosticsFrames) {
 TEST(Pipeline, FaultScenarioGivesFaultStatusAndTheFlag) {
   auto sc = calib::sim::named_scenario("fault-stuck-signal");  // frozen outputs in [2, 4) s
   ASSERT_TRUE(sc.has_value());
-  SimSource source(*sc);
+  source::sim::SimSource source(*sc);
   std::string what;
   ASSERT_FALSE(source.start(what)) << what;
   Rig rig(source);

@@ -22,7 +22,7 @@
 #include "calib/sim/simulator.hpp"
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source::sim {
 
 struct SimSourceOptions {
   /// Lag beyond which the epoch is shifted (simulated time pauses).
@@ -61,4 +61,4 @@ class SimSource final : public source::SampleSource {
   source::SourceCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::sim

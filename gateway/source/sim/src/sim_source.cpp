@@ -4,7 +4,7 @@
 #include <cmath>
 #include <utility>
 
-namespace agw::gateway {
+namespace agw::gateway::source::sim {
 namespace {
 
 std::int64_t to_ns(double t_s) noexcept {
@@ -67,4 +67,4 @@ std::int64_t SimSource::sample_time_ns(const calib::Sample& s) const noexcept {
   return epoch_ns_ + to_ns(s.t_s);
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::sim

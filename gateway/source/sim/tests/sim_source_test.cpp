@@ -10,7 +10,7 @@
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source::sim {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -122,4 +122,4 @@ TEST(SimSource, AStallPausesSimulatedTime) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::sim
