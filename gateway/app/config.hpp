@@ -62,7 +62,7 @@ struct GatewayConfig {
   std::chrono::milliseconds sim_max_lag{200};
 
   // [replay]
-  ReplayOptions replay{};
+  source::replay::ReplayOptions replay{};
 
   // [hw] (+ subtables)
   hw::HwSourceConfig hw{};

@@ -156,8 +156,9 @@ Read replay_section(ConfigReader& r, GatewayConfig& c) {
   return r.section({
       {"path", r.path(c.replay.path)},
       {"loop", r.boolean(c.replay.loop)},
-      {"on_end", r.choice<ReplayEnd>(c.replay.on_end,
-                                     {{"stop", ReplayEnd::kStop}, {"hold", ReplayEnd::kHold}})},
+      {"on_end", r.choice<source::replay::ReplayEnd>(c.replay.on_end,
+                                                     {{"stop", source::replay::ReplayEnd::kStop},
+                                                      {"hold", source::replay::ReplayEnd::kHold}})},
       {"speed", r.number(c.replay.speed, 0.0, 1000.0, true)},
   });
 }

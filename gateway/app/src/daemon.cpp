@@ -454,7 +454,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
       break;
     }
     case SourceKind::kReplay:
-      p->source = std::make_unique<ReplaySource>(c.replay);
+      p->source = std::make_unique<source::replay::ReplaySource>(c.replay);
       break;
     case SourceKind::kHw:
       p->source = std::make_unique<hw::HwSource>(c.hw);

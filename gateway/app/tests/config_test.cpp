@@ -97,7 +97,7 @@ format = "journal"
   EXPECT_EQ(c->tick_period, std::chrono::microseconds(500));
   EXPECT_EQ(c->replay.path, "/etc/agw/rec/run1.csv");  // relative to the file
   EXPECT_TRUE(c->replay.loop);
-  EXPECT_EQ(c->replay.on_end, ReplayEnd::kHold);
+  EXPECT_EQ(c->replay.on_end, source::replay::ReplayEnd::kHold);
   EXPECT_EQ(c->replay.speed, 2.5);
   EXPECT_EQ(c->cpu_affinity, (std::vector<int>{1, 3}));
   EXPECT_EQ(c->sched_priority, 50);

@@ -22,7 +22,7 @@
 #include "calib/types.hpp"
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source::replay {
 
 enum class ReplayEnd : std::uint8_t { kStop, kHold };
 
@@ -63,4 +63,4 @@ class ReplaySource final : public source::SampleSource {
   source::SourceCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::replay

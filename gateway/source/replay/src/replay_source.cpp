@@ -6,7 +6,7 @@
 
 #include "calib/io/samples_csv.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source::replay {
 
 ReplaySource::ReplaySource(ReplayOptions options)
     : options_(std::move(options)), name_("replay:" + options_.path) {}
@@ -88,4 +88,4 @@ std::expected<std::size_t, std::error_code> ReplaySource::read(std::span<calib::
   return n;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::replay

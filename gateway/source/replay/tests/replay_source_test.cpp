@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <fstream>
 
-namespace agw::gateway {
+namespace agw::gateway::source::replay {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -145,4 +145,4 @@ TEST_F(Replay, MissingFileAndTooShortLoop) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::replay
