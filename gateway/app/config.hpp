@@ -65,7 +65,7 @@ struct GatewayConfig {
   source::replay::ReplayOptions replay{};
 
   // [hw] (+ subtables)
-  hw::HwSourceConfig hw{};
+  source::hw::HwSourceConfig hw{};
 
   // [processing]
   calib::AngleProcessorConfig processor{};

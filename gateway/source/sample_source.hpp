@@ -26,7 +26,7 @@
 namespace agw::gateway::source {
 
 /// Errors every source may return from read() (category "agw.source"). Device-specific codes
-/// (e.g. hw::HwErrc) have their own categories.
+/// (e.g. source::hw::HwErrc) have their own categories.
 enum class SourceErrc : int {
   kEndOfStream = 1,  ///< no more samples, ever (replay, on_end = stop)
   kNotStarted,       ///< read() before a successful start()

@@ -58,7 +58,7 @@ std::string validate(const GatewayConfig& c) {
   if (c.source == SourceKind::kReplay && c.replay.path.empty())
     return "source.kind = \"replay\" needs replay.path (or --source replay:PATH)";
   if (c.source == SourceKind::kHw) {
-    std::string why = hw::validate_config(c.hw);
+    std::string why = source::hw::validate_config(c.hw);
     if (!why.empty()) return "[hw] " + why;
   }
   if (c.security_enabled && c.key_file.empty())

@@ -16,7 +16,7 @@ namespace {
 
 using calib::io::IoErrc;
 using Read = calib::io::TomlReader::Read;
-using Bias = hw::LineRequest::Bias;
+using Bias = source::hw::LineRequest::Bias;
 
 std::string unknown_key(std::string_view key, const std::string& path, std::string_view known) {
   const std::string sub = path.empty() ? std::string(key) : path + "." + std::string(key);
@@ -163,7 +163,7 @@ Read replay_section(ConfigReader& r, GatewayConfig& c) {
   });
 }
 
-Read gpio_line(ConfigReader& r, hw::GpioLineConfig& line) {
+Read gpio_line(ConfigReader& r, source::hw::GpioLineConfig& line) {
   return r.section({
       {"offset", r.integer(line.offset, -1, 4095)},
       {"active_low", r.boolean(line.active_low)},
@@ -174,15 +174,15 @@ Read gpio_line(ConfigReader& r, hw::GpioLineConfig& line) {
   });
 }
 
-Read turns_section(ConfigReader& r, hw::TurnsConfig& t) {
+Read turns_section(ConfigReader& r, source::hw::TurnsConfig& t) {
   return r.section({
       {"enabled", r.boolean(t.enabled)},
       {"at_start",
-       r.choice<hw::TurnsStartAction>(
-           t.at_start, {{"none", hw::TurnsStartAction::kNone},
-                        {"enable-if-no-carrier", hw::TurnsStartAction::kEnableIfNoCarrier},
-                        {"enable", hw::TurnsStartAction::kEnable},
-                        {"reset-and-enable", hw::TurnsStartAction::kResetAndEnable}})},
+       r.choice<source::hw::TurnsStartAction>(
+           t.at_start, {{"none", source::hw::TurnsStartAction::kNone},
+                        {"enable-if-no-carrier", source::hw::TurnsStartAction::kEnableIfNoCarrier},
+                        {"enable", source::hw::TurnsStartAction::kEnable},
+                        {"reset-and-enable", source::hw::TurnsStartAction::kResetAndEnable}})},
       {"restart_delay_ms", r.nanos(t.restart_delay, 1e6, 0, 60'000)},
       {"line", gpio_line(r, t.line)},
       {"drive", gpio_line(r, t.drive)},
@@ -205,13 +205,13 @@ Read turns_section(ConfigReader& r, hw::TurnsConfig& t) {
   });
 }
 
-Read hw_section(ConfigReader& r, hw::HwSourceConfig& h) {
+Read hw_section(ConfigReader& r, source::hw::HwSourceConfig& h) {
   return r.section({
       {"sysfs_root", r.text(h.sysfs_root, true)},
       {"dev_dir", r.text(h.dev_dir, true)},
       {"device", r.text(h.device)},
-      {"capture", r.choice<hw::CaptureMode>(h.capture, {{"buffered", hw::CaptureMode::kBuffered},
-                                                        {"polled", hw::CaptureMode::kPolledRaw}})},
+      {"capture", r.choice<source::hw::CaptureMode>(h.capture, {{"buffered", source::hw::CaptureMode::kBuffered},
+                                                        {"polled", source::hw::CaptureMode::kPolledRaw}})},
       {"sampling_frequency_hz", r.number(h.sampling_frequency_hz, 0.0, 1e7)},
       {"trigger", r.text(h.trigger)},
       {"buffer_length", r.integer(h.buffer_length, 0, 1 << 24)},
@@ -220,11 +220,11 @@ Read hw_section(ConfigReader& r, hw::HwSourceConfig& h) {
       {"use_timestamp", r.boolean(h.use_timestamp)},
       {"timestamp_clock", r.text(h.timestamp_clock)},
       {"gpio_chip", r.text(h.gpio_chip)},
-      {"latch_mode", r.choice<hw::LatchMode>(h.latch_mode, {{"edges", hw::LatchMode::kEdges},
-                                                            {"level", hw::LatchMode::kLevel}})},
+      {"latch_mode", r.choice<source::hw::LatchMode>(h.latch_mode, {{"edges", source::hw::LatchMode::kEdges},
+                                                            {"level", source::hw::LatchMode::kLevel}})},
       {"orientation",
-       r.choice<hw::Orientation>(h.orientation, {{"mirrored", hw::Orientation::kMirrored},
-                                                 {"ti-measured", hw::Orientation::kTiMeasured}})},
+       r.choice<source::hw::Orientation>(h.orientation, {{"mirrored", source::hw::Orientation::kMirrored},
+                                                 {"ti-measured", source::hw::Orientation::kTiMeasured}})},
       {"counter_direction",
        [&](const toml::node& n, const std::string& path) {
          int v = 0;

@@ -457,7 +457,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
       p->source = std::make_unique<source::replay::ReplaySource>(c.replay);
       break;
     case SourceKind::kHw:
-      p->source = std::make_unique<hw::HwSource>(c.hw);
+      p->source = std::make_unique<source::hw::HwSource>(c.hw);
       break;
   }
   {

@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 enum class LineRole : std::uint8_t { kQ0 = 0, kQ1 = 1, kTurns = 2 };
 
@@ -52,4 +52,4 @@ class EdgeTimeline {
   std::size_t size_ = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -32,7 +32,7 @@
 #include "gateway/source/hw/loop_fds.hpp"
 #include "gateway/source/hw/turns_channel.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 class GpioInputs {
  public:
@@ -79,4 +79,4 @@ class GpioInputs {
   std::uint32_t flags_ = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -20,7 +20,7 @@
 #include <string_view>
 #include <system_error>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 struct LineEdge {
   std::int64_t t_ns = 0;  ///< CLOCK_MONOTONIC, nanoseconds
@@ -81,4 +81,4 @@ class GpioChip {
       const LineRequest& req, bool initial, std::string& what) = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -15,7 +15,7 @@
 
 #include "gateway/source/hw/gpio_lines.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 /// Opens a chip by path ("/dev/gpiochip0"), name ("gpiochip0"), number ("0") or label
 /// (gpiod_chip_open_lookup). On failure `what` names the chip and the reason, e.g.
@@ -23,4 +23,4 @@ namespace agw::gateway::hw {
 [[nodiscard]] std::expected<std::unique_ptr<GpioChip>, std::error_code> open_gpiod_chip(
     std::string_view chip, std::string& what);
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -13,7 +13,7 @@
 #include "gateway/source/hw/turns_control.hpp"
 #include "gateway/source/hw/turns_decoder.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 enum class CaptureMode : std::uint8_t {
   kBuffered,   ///< IIO buffer: scan elements + trigger, records read from /dev/iio:deviceN
@@ -117,4 +117,4 @@ struct HwSourceConfig {
 /// Empty string when `c` is usable; else "field: problem".
 [[nodiscard]] std::string validate_config(const HwSourceConfig& c);
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -40,7 +40,7 @@
 #include "gateway/source/hw/turns_channel.hpp"
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 class HwSource final : public source::SampleSource {
  public:
@@ -119,4 +119,4 @@ class HwSource final : public source::SampleSource {
   std::uint32_t flags_ = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -11,7 +11,7 @@
 #include <system_error>
 #include <type_traits>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 enum class HwErrc : int {
   kConfigInvalid = 1,  ///< HwSourceConfig is inconsistent (message says which field)
@@ -74,7 +74,7 @@ enum class TurnsState : std::uint8_t {
 
 [[nodiscard]] std::string_view to_string(TurnsState s) noexcept;
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw
 
 template <>
-struct std::is_error_code_enum<agw::gateway::hw::HwErrc> : std::true_type {};
+struct std::is_error_code_enum<agw::gateway::source::hw::HwErrc> : std::true_type {};

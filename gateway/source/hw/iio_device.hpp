@@ -28,7 +28,7 @@
 #include "gateway/source/hw/scan_format.hpp"
 #include "gateway/source/hw/sysfs_dir.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 /// Sensor pin a configured channel measures (index into IioChannelNames order).
 enum class PinRole : std::uint8_t { kSinP = 0, kSinN = 1, kCosP = 2, kCosN = 3 };
@@ -107,4 +107,4 @@ class IioDevice {
 /// "in_voltage0-voltage1" → "in_voltage-voltage" (channel numbers removed).
 [[nodiscard]] FixedPath shared_attr_prefix(std::string_view chan) noexcept;
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -14,7 +14,7 @@
 
 #include <cstdint>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 class PollSet {
  public:
@@ -99,4 +99,4 @@ class TimerFd {
   int fd_ = -1;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -25,7 +25,7 @@
 
 #include "calib/types.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 enum class Orientation : std::uint8_t { kTiMeasured, kMirrored };
 
@@ -62,4 +62,4 @@ struct PinMapping {
   return static_cast<std::int32_t>(r);
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -20,7 +20,7 @@
 #include <string_view>
 #include <system_error>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 struct ScanType {
   bool big_endian = false;
@@ -60,4 +60,4 @@ struct ScanSlot {
 [[nodiscard]] std::expected<std::size_t, std::error_code> compute_scan_layout(
     std::span<ScanSlot> slots) noexcept;
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

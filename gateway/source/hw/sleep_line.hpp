@@ -16,7 +16,7 @@
 #include "gateway/source/hw/hw_config.hpp"
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 class SleepLine {
  public:
@@ -47,4 +47,4 @@ class SleepLine {
   std::uint32_t flags_ = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -17,7 +17,7 @@
 #include <system_error>
 #include <type_traits>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 class FixedPath {
  public:
@@ -103,4 +103,4 @@ std::error_code SysfsDir::for_each_entry(Fn&& fn) const noexcept {
 [[nodiscard]] std::expected<long long, std::error_code> parse_attr_int(
     std::string_view text) noexcept;
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

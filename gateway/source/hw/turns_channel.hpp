@@ -29,7 +29,7 @@
 #include "gateway/source/hw/turns_control.hpp"
 #include "gateway/source/hw/turns_decoder.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 class TurnsChannel {
  public:
@@ -93,4 +93,4 @@ class TurnsChannel {
   std::uint32_t flags_ = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -25,7 +25,7 @@
 
 #include "gateway/source/hw/gpio_lines.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 struct TurnsTiming {
   std::int64_t enable_low_ns = 0;  ///< enable pulse: ≥ t_tc_start and < t_tc_reset
@@ -78,4 +78,4 @@ class TurnsPinControl {
   std::uint64_t pulses_ = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -37,7 +37,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 struct TurnsPwmConfig {
   double carrier_hz = 2500.0;
@@ -121,4 +121,4 @@ class TurnsPwmDecoder {
   Stats stats_{};
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

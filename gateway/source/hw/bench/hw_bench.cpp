@@ -15,7 +15,7 @@
 #include "gateway/source/hw/scan_format.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 namespace {
 
 constexpr std::size_t kRecords = 64;
@@ -144,6 +144,6 @@ void BM_NaiveReadBlock(benchmark::State& st) {
 BENCHMARK(BM_NaiveReadBlock);
 
 }  // namespace
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test
 
 BENCHMARK_MAIN();

@@ -1,6 +1,6 @@
 #include "gateway/source/hw/edge_timeline.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 EdgeTimeline::EdgeTimeline(std::size_t capacity) : ring_(capacity < 1 ? 1 : capacity) {}
 
@@ -24,4 +24,4 @@ bool EdgeTimeline::push(const TimedEdge& e, TimedEdge& evicted) noexcept {
   return full;
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

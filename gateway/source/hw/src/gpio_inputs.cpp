@@ -5,7 +5,7 @@
 #include <cstring>
 #include <utility>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 constexpr std::size_t kEdgeScratch = 64;
@@ -135,4 +135,4 @@ std::uint32_t GpioInputs::take_flags() noexcept {
   return std::exchange(flags_, 0u);
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -12,7 +12,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 std::error_code errno_code(int e) noexcept {
@@ -235,4 +235,4 @@ std::expected<std::unique_ptr<GpioChip>, std::error_code> open_gpiod_chip(std::s
   return std::make_unique<GpiodChip>(std::move(handle), fmt::format("/dev/{}", name));
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -5,7 +5,7 @@
 #include <array>
 #include <utility>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 std::string validate_config(const HwSourceConfig& c) {
   if (c.device.empty()) return "device: empty (an IIO device name, iio:deviceN or a path)";
@@ -76,4 +76,4 @@ std::string validate_config(const HwSourceConfig& c) {
   return {};
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -12,7 +12,7 @@
 
 #include "gateway/source/hw/gpiod_chip.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 std::error_code errno_code() noexcept {
@@ -349,4 +349,4 @@ std::error_code HwSource::set_sleep(bool asleep, std::int64_t now_ns) noexcept {
   return sleep_.set(asleep, now_ns, cfg_.wake_settle.count());
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -2,7 +2,7 @@
 
 #include <string>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 class HwCategory final : public std::error_category {
@@ -64,4 +64,4 @@ std::string_view to_string(TurnsState s) noexcept {
   return "?";
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

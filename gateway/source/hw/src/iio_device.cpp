@@ -9,7 +9,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 constexpr std::array<std::string_view, IioDevice::kRoles> kRoleNames = {"sin_p", "sin_n", "cos_p",
@@ -538,4 +538,4 @@ std::expected<double, std::error_code> IioDevice::read_raw_volts(PinRole role) n
   return (static_cast<double>(*raw) + ch.offset) * ch.scale * 1e-3;
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -1,6 +1,6 @@
 #include "gateway/source/hw/pin_mapping.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 PinMapping PinMapping::make(Orientation o, int counter_direction) noexcept {
   const std::int8_t dir = counter_direction < 0 ? std::int8_t{-1} : std::int8_t{+1};
@@ -30,4 +30,4 @@ void PinMapping::apply(const TiPins& p, calib::Sample& out) const noexcept {
   out.quadrant_count = p.has_count ? wrap_count11(std::int64_t{count_sign} * p.count) : 0;
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

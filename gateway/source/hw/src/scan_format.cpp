@@ -6,7 +6,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 // Reads an unsigned decimal at the front of `s`, advances `s`.
@@ -123,4 +123,4 @@ std::expected<std::size_t, std::error_code> compute_scan_layout(
   return bytes;
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -2,7 +2,7 @@
 
 #include <utility>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 std::error_code SleepLine::open(GpioChip& chip, const GpioLineConfig& line, std::string& what) {
   if (!line.used()) return {};
@@ -28,4 +28,4 @@ std::uint32_t SleepLine::take_flags() noexcept {
   return std::exchange(flags_, 0u);
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -12,7 +12,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 std::error_code errno_code() noexcept {
@@ -205,4 +205,4 @@ std::expected<long long, std::error_code> parse_attr_int(std::string_view text) 
   return v;
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

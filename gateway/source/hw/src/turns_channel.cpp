@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <utility>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 // The TURNS pin as its own drive: pulling low means giving up the edge request and requesting
 // the same line as an open-drain output; releasing means the reverse.
@@ -197,4 +197,4 @@ std::uint32_t TurnsChannel::take_flags() noexcept {
   return std::exchange(flags_, 0u);
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -4,7 +4,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 std::string TurnsPinControl::validate(const TurnsTiming& t, TurnsAction a) {
   const bool needs_enable = a != TurnsAction::kReset;
@@ -71,4 +71,4 @@ std::error_code TurnsPinControl::service(std::int64_t now_ns) noexcept {
   return {};
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 std::string TurnsPwmDecoder::validate(const TurnsPwmConfig& c) {
   if (!(c.carrier_hz > 0.0)) return fmt::format("carrier_hz must be > 0 (is {})", c.carrier_hz);
@@ -170,4 +170,4 @@ void TurnsPwmDecoder::period_done(std::int64_t period_ns, std::int64_t high_ns,
   }
 }
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -19,7 +19,7 @@
 #include "gateway/source/hw/gpio_lines.hpp"
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 
 enum class Requested { kNone, kInput, kEdges, kOutput };
 
@@ -184,4 +184,4 @@ inline auto fake_opener(FakeGpio& g) {
   };
 }
 
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

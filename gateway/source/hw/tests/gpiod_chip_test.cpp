@@ -9,7 +9,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 void expect_fails(std::string_view chip, const std::string& must_contain) {
@@ -45,4 +45,4 @@ TEST(GpiodChip, EmptyNameIsAConfigError) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -12,7 +12,7 @@
 #include "gateway/source/hw/tests/fake_gpio.hpp"
 #include "gateway/source/hw/tests/iio_tree.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 
 inline constexpr unsigned kQ0Line = 3, kQ1Line = 4, kTurnsLine = 5, kSleepLine = 6;
 inline constexpr std::int64_t kMs = 1'000'000;
@@ -88,4 +88,4 @@ struct Rig {
   HwSource make() { return HwSource(cfg, fake_opener(gpio)); }
 };
 
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

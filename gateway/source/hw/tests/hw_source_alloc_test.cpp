@@ -10,7 +10,7 @@
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 namespace {
 
 TEST(HwSourceAlloc, TheCounterCounts) {
@@ -70,4 +70,4 @@ TEST(HwSourceAlloc, NoAllocationPerSample) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

@@ -6,7 +6,7 @@
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 namespace {
 
 constexpr std::int64_t kBase = 100'000'000'000;  // the recorded sequence starts at 100 s
@@ -341,4 +341,4 @@ TEST(HwSourceGpio, ConfigErrorsNameTheField) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

@@ -9,7 +9,7 @@
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/hw/tests/hw_rig.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 namespace {
 
 constexpr double kVoltTol = 1e-12;  // pure arithmetic on exact inputs: rounding only
@@ -427,4 +427,4 @@ TEST(HwSourceIio, MissingGpioChipThroughLibgpiodNamesTheDeviceNode) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 
 namespace fs = std::filesystem;
 
@@ -149,4 +149,4 @@ class IioTree {
   int writer_ = -1;
 };
 
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

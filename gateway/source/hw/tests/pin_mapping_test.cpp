@@ -8,7 +8,7 @@
 #include <cmath>
 #include <numbers>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -172,4 +172,4 @@ TEST(WrapCount11, TwoComplementEleven) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

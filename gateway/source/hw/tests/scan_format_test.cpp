@@ -11,7 +11,7 @@
 
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 struct TypeCase {
@@ -146,4 +146,4 @@ TEST(ScanLayout, RejectsDuplicateIndices) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -8,7 +8,7 @@
 #include "gateway/source/hw/edge_timeline.hpp"
 #include "gateway/source/hw/hw_status.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 class RecordingOutput final : public LineOutput {
@@ -150,4 +150,4 @@ TEST(EdgeTimeline, FullQueueHandsBackTheOldest) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 struct Edge {
@@ -231,4 +231,4 @@ TEST(TurnsPwmDecoder, ValidateNamesTheProblem) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

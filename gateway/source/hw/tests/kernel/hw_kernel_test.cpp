@@ -24,7 +24,7 @@
 
 #include "gateway/source/hw/hw_source.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 namespace fs = std::filesystem;
@@ -248,4 +248,4 @@ TEST_F(KernelIio, UnbindIsALossAndRebindAReconnect) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw
