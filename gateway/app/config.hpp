@@ -71,7 +71,7 @@ struct GatewayConfig {
   calib::AngleProcessorConfig processor{};
 
   // [calibration]
-  CalibCoreEngineConfig engine{};
+  commands::CalibCoreEngineConfig engine{};
   std::chrono::milliseconds progress_interval{50};
   std::chrono::milliseconds response_max_age{1000};
   std::chrono::milliseconds command_poll_interval{10};

@@ -22,7 +22,7 @@
 #include "calib/multipoint_table.hpp"
 #include "gateway/commands/calibration_engine.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 /// ADD_POINT refuses a point closer than this (measured angle) to an earlier one.
 inline constexpr double kMinPointSeparationDeg = 0.5;
@@ -99,4 +99,4 @@ class CalibCoreEngine final : public CalibrationEngine {
   std::atomic<std::uint16_t> points_published_{0};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -18,7 +18,7 @@
 #include "calib/types.hpp"
 #include "gateway/commands/command_types.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 struct CollectionPlan {
   Method method = Method::kEllipse;
@@ -105,4 +105,4 @@ class CalibrationEngine {
   [[nodiscard]] virtual std::expected<FitOutcome, FitRefusal> fit() = 0;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

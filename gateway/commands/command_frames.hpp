@@ -32,7 +32,7 @@
 #include "protocol/codec.hpp"
 #include "protocol/dbc/model.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 inline constexpr std::uint8_t kCalCommandLength = 8;
 
@@ -89,4 +89,4 @@ class CommandFrameCodec {
 void dispatch_frame(const CommandFrameCodec& codec, CommandStateMachine& machine,
                     const protocol::CanFrame& frame);
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

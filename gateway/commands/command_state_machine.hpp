@@ -51,7 +51,7 @@
 #include "gateway/security/security_session.hpp"
 #include "gateway/store/calibration_store.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 class ResponseSink {
  public:
@@ -219,4 +219,4 @@ class CommandStateMachine {
   std::shared_ptr<Mailbox> mailbox_;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -10,7 +10,7 @@
 
 #include "gateway/security/security_session.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 /// The revision of the DBC contract this build implements: the DBC's VERSION must be
 /// "angle_gateway <revision>" (checked at start-up), READ_PARAMETER DBC_REVISION reads it.
@@ -262,4 +262,4 @@ struct Response {
 /// The DBC value-table name, e.g. "MEAN_SPEED_DPS"; "?" for an index without a figure.
 [[nodiscard]] std::string_view to_string(ResultIndex index) noexcept;
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

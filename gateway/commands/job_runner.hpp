@@ -9,7 +9,7 @@
 #include <mutex>
 #include <thread>
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 class JobRunner {
  public:
@@ -38,4 +38,4 @@ class WorkerThread final : public JobRunner {
   std::thread thread_;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -8,7 +8,7 @@
 #include "calib/types.hpp"
 #include "gateway/commands/command_types.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 /// Whether the parameter travels as an integer (ParameterInteger): CAL_VALID, DIRECTION,
 /// MECHANICAL_KIND, HARMONIC_COUNT, TABLE_COUNT, STORE_GENERATION, DBC_REVISION,
@@ -24,4 +24,4 @@ namespace agw::gateway {
     const calib::Calibration& calibration, std::uint8_t index,
     std::uint64_t store_generation) noexcept;
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

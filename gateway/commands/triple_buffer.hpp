@@ -9,7 +9,7 @@
 #include <atomic>
 #include <cstdint>
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 template <class T>
 class TripleBuffer {
@@ -47,4 +47,4 @@ class TripleBuffer {
   std::atomic<std::uint8_t> middle_{1};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -91,8 +91,9 @@ class Pipeline {
   /// `machine` (may be null: then `initial` stays in effect), `responses` and `timing` may be
   /// null. Everything must outlive the pipeline.
   Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, source::SampleSource& source,
-           CanTransmitter& tx, CommandStateMachine* machine, const calib::Calibration& initial,
-           ResponseQueue* responses = nullptr, FrameTimingRecorder* timing = nullptr) noexcept;
+           CanTransmitter& tx, commands::CommandStateMachine* machine,
+           const calib::Calibration& initial, ResponseQueue* responses = nullptr,
+           FrameTimingRecorder* timing = nullptr) noexcept;
 
   /// Times on CLOCK_MONOTONIC, the time base of the machine's clock (SteadyClock); `due`
   /// stamps the positions this tick hands to the command machine.
@@ -126,7 +127,7 @@ class Pipeline {
   CyclicFrameEncoder* frames_;
   source::SampleSource* source_;
   CanTransmitter* tx_;
-  CommandStateMachine* machine_;
+  commands::CommandStateMachine* machine_;
   ResponseQueue* responses_;
   FrameTimingRecorder* timing_;
   calib::AngleProcessor processor_;

@@ -31,16 +31,16 @@ struct ResponseQueueCounters {
   std::uint64_t invalid = 0;     ///< frames the socket refused as inexpressible (a bug)
 };
 
-class ResponseQueue final : public ResponseSink {
+class ResponseQueue final : public commands::ResponseSink {
  public:
   static constexpr std::size_t kCapacity = 16;
 
-  ResponseQueue(const CommandFrameCodec& codec, CanTransmitter& tx,
+  ResponseQueue(const commands::CommandFrameCodec& codec, CanTransmitter& tx,
                 const security::MonotonicClock& clock,
                 std::chrono::milliseconds max_age = std::chrono::milliseconds(1000)) noexcept
       : codec_(&codec), tx_(&tx), clock_(&clock), max_age_(max_age) {}
 
-  void send(const Response& response) noexcept override;
+  void send(const commands::Response& response) noexcept override;
   /// Retries the waiting frames in order until one is refused again.
   void flush() noexcept;
 
@@ -55,7 +55,7 @@ class ResponseQueue final : public ResponseSink {
   /// true: the frame is gone (sent or dropped for good); false: retry later.
   bool try_send(const protocol::CanFrame& frame) noexcept;
 
-  const CommandFrameCodec* codec_;
+  const commands::CommandFrameCodec* codec_;
   CanTransmitter* tx_;
   const security::MonotonicClock* clock_;
   std::chrono::milliseconds max_age_;

@@ -74,7 +74,7 @@ struct GatewayDaemon::Parts {
   std::unique_ptr<loop::EventLoop> loop;
   dbc::Database database;
   std::optional<CyclicFrameEncoder> frames;
-  std::optional<CommandFrameCodec> commands;
+  std::optional<commands::CommandFrameCodec> commands;
   std::unique_ptr<source::SampleSource> source;
   can::CanSocket socket;
   can::InterfaceMonitor monitor;
@@ -85,11 +85,11 @@ struct GatewayDaemon::Parts {
   std::unique_ptr<store::CalibrationStore> store;
   store::LoadResult loaded;
   std::optional<security::SecuritySession> security;
-  std::unique_ptr<CalibCoreEngine> engine;
+  std::unique_ptr<commands::CalibCoreEngine> engine;
   std::unique_ptr<ResponseQueue> responses;
-  std::unique_ptr<WorkerThread> worker;  // after engine and store: joined before they go
+  std::unique_ptr<commands::WorkerThread> worker;  // after engine and store: joined before they go
   int wake_fd = -1;
-  std::unique_ptr<CommandStateMachine> machine;
+  std::unique_ptr<commands::CommandStateMachine> machine;
   std::unique_ptr<FrameTimingRecorder> timing;
   std::unique_ptr<Pipeline> pipeline;
   SystemdNotifier notifier;
@@ -248,7 +248,7 @@ struct GatewayDaemon::Parts {
           continue;
         }
         if (frame.id == commands->command_id() && frame.extended == commands->command_extended())
-          dispatch_frame(*commands, *machine, frame);
+          commands::dispatch_frame(*commands, *machine, frame);
         continue;
       }
       if (!ec) break;
@@ -391,7 +391,7 @@ std::int64_t GatewayDaemon::stop_started_ns() const {
 }
 
 bool GatewayDaemon::job_running() const {
-  const MachineSnapshot s = p_->machine->snapshot();
+  const commands::MachineSnapshot s = p_->machine->snapshot();
   return s.fit_running || s.save_running;
 }
 
@@ -439,7 +439,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   auto frames = CyclicFrameEncoder::create(p->database, fo);
   if (!frames) return std::unexpected(frames.error());
   p->frames.emplace(std::move(*frames));
-  auto commands = CommandFrameCodec::create(p->database);
+  auto commands = commands::CommandFrameCodec::create(p->database);
   if (!commands) return std::unexpected(fmt::format("{}: {}", c.dbc_path, commands.error()));
   p->commands.emplace(std::move(*commands));
 
@@ -527,15 +527,15 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   p->tx = std::make_unique<SocketTransmitter>(p->socket);
 
   // ---- commands: engine, responses, worker, state machine
-  p->engine = std::make_unique<CalibCoreEngine>(c.engine);
+  p->engine = std::make_unique<commands::CalibCoreEngine>(c.engine);
   p->responses =
       std::make_unique<ResponseQueue>(*p->commands, *p->tx, p->clock, c.response_max_age);
-  p->worker = std::make_unique<WorkerThread>();
+  p->worker = std::make_unique<commands::WorkerThread>();
   p->wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (p->wake_fd < 0)
     return std::unexpected(
         fmt::format("eventfd: {}", std::error_code(errno, std::system_category()).message()));
-  CommandMachineConfig mc;
+  commands::CommandMachineConfig mc;
   mc.progress_interval = c.progress_interval;
   mc.position_timeout = c.stale_timeout;  // SET_ZERO/ADD_POINT agree with SensorStale
   mc.log = [&log](std::string_view line) { log.warning("{}", line); };
@@ -544,9 +544,9 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
     const std::uint64_t one = 1;
     [[maybe_unused]] const ssize_t n = ::write(wake_fd, &one, sizeof one);
   };
-  p->machine =
-      std::make_unique<CommandStateMachine>(*p->engine, *p->store, *p->security, *p->worker,
-                                            *p->responses, p->clock, p->loaded, std::move(mc));
+  p->machine = std::make_unique<commands::CommandStateMachine>(*p->engine, *p->store, *p->security,
+                                                               *p->worker, *p->responses, p->clock,
+                                                               p->loaded, std::move(mc));
 
   // ---- the pipeline
   if (!c.timing_file.empty()) p->timing = std::make_unique<FrameTimingRecorder>(c.timing_capacity);

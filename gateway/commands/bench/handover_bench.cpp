@@ -12,8 +12,8 @@
 
 namespace {
 
-using agw::gateway::SampleObservation;
-using agw::gateway::TripleBuffer;
+using agw::gateway::commands::SampleObservation;
+using agw::gateway::commands::TripleBuffer;
 
 struct Published {
   agw::calib::Calibration calibration{};

@@ -12,7 +12,7 @@
 
 #include "calib/calibrate.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 double wrap360(double deg) noexcept {
@@ -310,4 +310,4 @@ void CalibCoreEngine::explain_refusal(const calib::CalibrationRequest& request,
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

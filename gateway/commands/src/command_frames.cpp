@@ -10,7 +10,7 @@
 
 #include "gateway/commands/parameters.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 using protocol::MessageCodec;
@@ -375,4 +375,4 @@ void dispatch_frame(const CommandFrameCodec& codec, CommandStateMachine& machine
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

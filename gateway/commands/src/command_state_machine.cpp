@@ -8,7 +8,7 @@
 
 #include "gateway/commands/parameters.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 double wrap360(double deg) noexcept {
@@ -475,4 +475,4 @@ void CommandStateMachine::finish_job(JobResult&& result) {
   sink_->send(respond(Save::kCode, Result::kAck));
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -1,7 +1,7 @@
 // Names of the protocol values, as in the DBC's value tables (for logs and test output).
 #include "gateway/commands/command_types.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 std::string_view to_string(CommandCode code) noexcept {
   switch (code) {
@@ -159,4 +159,4 @@ std::string_view to_string(ResultIndex index) noexcept {
   return "?";
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

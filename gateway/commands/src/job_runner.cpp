@@ -1,7 +1,7 @@
 // WorkerThread: a single background thread with a job queue.
 #include "gateway/commands/job_runner.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 WorkerThread::WorkerThread() : thread_([this] { run(); }) {}
 
@@ -36,4 +36,4 @@ void WorkerThread::run() {
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -5,7 +5,7 @@
 #include <limits>
 #include <numbers>
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 
 bool is_integer_parameter(std::uint8_t index) noexcept {
   const unsigned first_order = static_cast<unsigned>(ParameterIndex::kHarmonicOrder0);
@@ -80,4 +80,4 @@ std::expected<ParameterNumber, Result> read_parameter(const calib::Calibration& 
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

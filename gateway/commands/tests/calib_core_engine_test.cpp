@@ -15,7 +15,7 @@
 #include "calib/sim/scenarios.hpp"
 #include "calib/sim/simulator.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 constexpr double kVcc = 3.3;
@@ -187,9 +187,9 @@ TEST(CalibCoreEngine, PointRules) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 // ADD_POINT's ReferenceAngle is in the user's frame (after direction and zero): through the real
@@ -238,9 +238,9 @@ TEST(CalibCoreEngine, MultipointReferencesAreUserAnglesThroughTheRunTimePath) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 /// Feeds a simulated run until the engine says the requested revolutions are covered.
@@ -461,4 +461,4 @@ TEST(CalibCoreEngine, RefusalsFromARunCarryTheirReason) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -19,7 +19,7 @@
 #include "gateway/commands/tests/commands_test_support.hpp"
 #include "protocol/dbc/parser.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 std::string dbc_text() {
@@ -523,4 +523,4 @@ TEST_F(FramesIntoMachine, EveryAnswerToEveryCodeDecodesAsItsOwnBranch) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -10,7 +10,7 @@
 #include "gateway/commands/command_state_machine.hpp"
 #include "gateway/commands/tests/commands_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 using std::chrono::milliseconds;
@@ -691,4 +691,4 @@ TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

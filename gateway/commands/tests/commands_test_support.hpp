@@ -21,29 +21,30 @@ struct EngineCalls {
 };
 
 /// Progress and outcomes are set by the test; calls are counted.
-class FakeEngine final : public CalibrationEngine {
+class FakeEngine final : public commands::CalibrationEngine {
  public:
   EngineCalls calls;
-  CollectionPlan plan{};
+  commands::CollectionPlan plan{};
   calib::Calibration began_with{};
-  std::vector<std::pair<double, SampleObservation>> points;
+  std::vector<std::pair<double, commands::SampleObservation>> points;
   std::atomic<long> fed{0};
   std::atomic<bool> accepting{false};
-  CollectionProgress next_progress{};
-  std::expected<void, PointError> point_result{};
-  std::expected<FitOutcome, FitRefusal> fit_result = default_outcome();
+  commands::CollectionProgress next_progress{};
+  std::expected<void, commands::PointError> point_result{};
+  std::expected<commands::FitOutcome, commands::FitRefusal> fit_result = default_outcome();
 
-  static FitOutcome default_outcome() {
-    FitOutcome o;
+  static commands::FitOutcome default_outcome() {
+    commands::FitOutcome o;
     o.calibration = sample_calibration(0.5);
     o.calibration.zero_offset_deg = 0.0;
-    o.figures.set(ResultIndex::kMethod, 0);
-    o.figures.set(ResultIndex::kSampleCount, 20000);
-    o.figures.set(ResultIndex::kRmsRadialResidualMv, 0.5);
+    o.figures.set(commands::ResultIndex::kMethod, 0);
+    o.figures.set(commands::ResultIndex::kSampleCount, 20000);
+    o.figures.set(commands::ResultIndex::kRmsRadialResidualMv, 0.5);
     return o;
   }
 
-  void begin(const CollectionPlan& p, const calib::Calibration& in_effect) noexcept override {
+  void begin(const commands::CollectionPlan& p,
+             const calib::Calibration& in_effect) noexcept override {
     ++calls.begin;
     plan = p;
     began_with = in_effect;
@@ -55,8 +56,8 @@ class FakeEngine final : public CalibrationEngine {
     ++calls.stop;
     accepting = false;
   }
-  std::expected<void, PointError> add_point(double reference_deg,
-                                            const SampleObservation& at) noexcept override {
+  std::expected<void, commands::PointError> add_point(
+      double reference_deg, const commands::SampleObservation& at) noexcept override {
     ++calls.add_point;
     if (point_result) {
       points.emplace_back(reference_deg, at);
@@ -64,23 +65,25 @@ class FakeEngine final : public CalibrationEngine {
     }
     return point_result;
   }
-  [[nodiscard]] CollectionProgress progress() const noexcept override { return next_progress; }
+  [[nodiscard]] commands::CollectionProgress progress() const noexcept override {
+    return next_progress;
+  }
   void feed(const calib::Sample&) noexcept override {
     if (accepting) ++fed;
   }
-  [[nodiscard]] std::expected<FitOutcome, FitRefusal> fit() override {
+  [[nodiscard]] std::expected<commands::FitOutcome, commands::FitRefusal> fit() override {
     ++calls.fit;
     return fit_result;
   }
 };
 
-class RecordingSink final : public ResponseSink {
+class RecordingSink final : public commands::ResponseSink {
  public:
-  std::vector<Response> responses;
-  void send(const Response& r) noexcept override { responses.push_back(r); }
+  std::vector<commands::Response> responses;
+  void send(const commands::Response& r) noexcept override { responses.push_back(r); }
 };
 
-class ManualJobRunner final : public JobRunner {
+class ManualJobRunner final : public commands::JobRunner {
  public:
   std::deque<std::function<void()>> jobs;
   void submit(std::function<void()> job) override { jobs.push_back(std::move(job)); }
@@ -114,12 +117,12 @@ class MachineFixture : public ::testing::Test {
     security_ = std::make_unique<security::SecuritySession>(
         secured ? security::SecuritySession(test_secret(), clock_, random_)
                 : security::SecuritySession::disabled(clock_, random_));
-    machine_ = std::make_unique<CommandStateMachine>(engine_, store_, *security_, jobs_, sink_,
-                                                     clock_, initial_, config());
+    machine_ = std::make_unique<commands::CommandStateMachine>(engine_, store_, *security_, jobs_,
+                                                               sink_, clock_, initial_, config());
     sample_tick();
   }
-  virtual CommandMachineConfig config() {
-    CommandMachineConfig c;
+  virtual commands::CommandMachineConfig config() {
+    commands::CommandMachineConfig c;
     c.log = [this](std::string_view line) { log_.emplace_back(line); };
     return c;
   }
@@ -132,48 +135,51 @@ class MachineFixture : public ::testing::Test {
 
   /// Sends a command and returns the single response it caused (also running a deferred
   /// SAVE's job). Fails the test unless exactly one response came.
-  Response send(const Command& c) {
+  commands::Response send(const commands::Command& c) {
     const std::size_t before = sink_.responses.size();
     machine_->handle(c);
-    if (std::holds_alternative<Save>(c) && sink_.responses.size() == before) finish_jobs();
+    if (std::holds_alternative<commands::Save>(c) && sink_.responses.size() == before)
+      finish_jobs();
     // Exactly one answer; unasked progress frames (e.g. FINISH's final counts) may precede it.
     std::size_t answers = 0;
     for (std::size_t i = before; i < sink_.responses.size(); ++i)
       if (sink_.responses[i].command !=
-          static_cast<std::uint8_t>(CommandCode::kCalibrationProgress))
+          static_cast<std::uint8_t>(commands::CommandCode::kCalibrationProgress))
         ++answers;
     EXPECT_EQ(answers, 1u) << "exactly one response per command";
-    return sink_.responses.empty() ? Response{} : sink_.responses.back();
+    return sink_.responses.empty() ? commands::Response{} : sink_.responses.back();
   }
   void finish_jobs() {
     jobs_.run_all();
     machine_->poll();
   }
   void unlock() {
-    const Response seed = send(RequestSeed{});
-    ASSERT_EQ(seed.result, Result::kAck);
-    const std::uint32_t s = std::get<SeedPayload>(seed.payload).seed;
-    ASSERT_EQ(send(SendKey{security::compute_key(test_secret(), s)}).result, Result::kAck);
+    const commands::Response seed = send(commands::RequestSeed{});
+    ASSERT_EQ(seed.result, commands::Result::kAck);
+    const std::uint32_t s = std::get<commands::SeedPayload>(seed.payload).seed;
+    ASSERT_EQ(send(commands::SendKey{security::compute_key(test_secret(), s)}).result,
+              commands::Result::kAck);
     ASSERT_EQ(machine_->security_state(), security::SecurityState::kUnlocked);
   }
-  void start(Method method = Method::kEllipse, std::uint8_t revolutions = 3) {
-    ASSERT_EQ(send(StartCalibration{method, revolutions, 0}).result, Result::kAck);
-    ASSERT_EQ(machine_->state(), CalState::kCollecting);
+  void start(commands::Method method = commands::Method::kEllipse, std::uint8_t revolutions = 3) {
+    ASSERT_EQ(send(commands::StartCalibration{method, revolutions, 0}).result,
+              commands::Result::kAck);
+    ASSERT_EQ(machine_->state(), commands::CalState::kCollecting);
   }
   /// Drives the machine (unlocked) into `state`.
-  void reach(CalState state, Method method = Method::kEllipse) {
+  void reach(commands::CalState state, commands::Method method = commands::Method::kEllipse) {
     unlock();
-    if (state == CalState::kIdle) return;
+    if (state == commands::CalState::kIdle) return;
     start(method);
-    if (state == CalState::kCollecting) return;
-    ASSERT_EQ(send(Finish{}).result, Result::kAck);
-    ASSERT_EQ(machine_->state(), CalState::kFitting);
-    if (state == CalState::kFitting) return;
+    if (state == commands::CalState::kCollecting) return;
+    ASSERT_EQ(send(commands::Finish{}).result, commands::Result::kAck);
+    ASSERT_EQ(machine_->state(), commands::CalState::kFitting);
+    if (state == commands::CalState::kFitting) return;
     finish_jobs();
-    ASSERT_EQ(machine_->state(), CalState::kFitted);
-    if (state == CalState::kFitted) return;
-    ASSERT_EQ(send(Save{}).result, Result::kAck);
-    ASSERT_EQ(machine_->state(), CalState::kSaved);
+    ASSERT_EQ(machine_->state(), commands::CalState::kFitted);
+    if (state == commands::CalState::kFitted) return;
+    ASSERT_EQ(send(commands::Save{}).result, commands::Result::kAck);
+    ASSERT_EQ(machine_->state(), commands::CalState::kSaved);
   }
 
   security::ManualClock clock_;
@@ -187,7 +193,7 @@ class MachineFixture : public ::testing::Test {
   RecordingSink sink_;
   std::vector<std::string> log_;
   std::unique_ptr<security::SecuritySession> security_;
-  std::unique_ptr<CommandStateMachine> machine_;
+  std::unique_ptr<commands::CommandStateMachine> machine_;
 };
 
 }  // namespace agw::gateway::test

@@ -9,7 +9,7 @@
 
 #include "gateway/store/tests/store_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 /// A float parameter's value (fails the test for an integer one).
@@ -81,4 +81,4 @@ TEST(ReadParameter, EveryUndefinedIndexIsABadArgument) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -10,7 +10,7 @@
 #include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/tests/commands_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 calib::Sample sample(int i) {
@@ -70,4 +70,4 @@ TEST(SamplingPath, NoAllocationPerSample) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

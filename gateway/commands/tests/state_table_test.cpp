@@ -7,7 +7,7 @@
 
 #include "gateway/commands/tests/commands_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 enum class Column { kIdle, kCollecting, kCollectingMultipoint, kFitting, kFitted, kSaved };
@@ -139,4 +139,4 @@ INSTANTIATE_TEST_SUITE_P(EveryCommandEveryState, StateTable, ::testing::ValuesIn
                          cell_name);
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

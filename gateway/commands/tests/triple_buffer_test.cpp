@@ -7,7 +7,7 @@
 #include <atomic>
 #include <thread>
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 struct Pair {
@@ -70,4 +70,4 @@ TEST(TripleBuffer, ReaderSeesCompleteIncreasingValues) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

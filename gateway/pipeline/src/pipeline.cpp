@@ -9,9 +9,9 @@
 
 namespace agw::gateway {
 Pipeline::Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames,
-                   source::SampleSource& source, CanTransmitter& tx, CommandStateMachine* machine,
-                   const calib::Calibration& initial, ResponseQueue* responses,
-                   FrameTimingRecorder* timing) noexcept
+                   source::SampleSource& source, CanTransmitter& tx,
+                   commands::CommandStateMachine* machine, const calib::Calibration& initial,
+                   ResponseQueue* responses, FrameTimingRecorder* timing) noexcept
     : config_(config),
       frames_(&frames),
       source_(&source),
@@ -158,8 +158,8 @@ void Pipeline::encode_angle_data() noexcept {
   in.flags = angle_flags_;
   in.not_calibrated = (last_.flags & calib::health::kNotCalibrated) != 0;
   if (machine_ != nullptr) {
-    const CalState cs = machine_->published_state();
-    in.calibrating = cs == CalState::kCollecting || cs == CalState::kFitting;
+    const commands::CalState cs = machine_->published_state();
+    in.calibrating = cs == commands::CalState::kCollecting || cs == commands::CalState::kFitting;
   }
   last_status_ = decide_status(in);
 

@@ -19,7 +19,7 @@ bool ResponseQueue::try_send(const protocol::CanFrame& frame) noexcept {
   return false;
 }
 
-void ResponseQueue::send(const Response& response) noexcept {
+void ResponseQueue::send(const commands::Response& response) noexcept {
   ++counters_.responses;
   const protocol::CanFrame frame = codec_->encode(response);
   if (count_ == 0 && try_send(frame)) return;

@@ -48,7 +48,7 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   fo.angle_data_cycle = std::chrono::milliseconds(1);  // one AngleData frame per tick
   auto frames = CyclicFrameEncoder::create(db, fo);
   ASSERT_TRUE(frames) << frames.error();
-  auto codec = CommandFrameCodec::create(db);
+  auto codec = commands::CommandFrameCodec::create(db);
   ASSERT_TRUE(codec) << codec.error();
 
   auto scenario = calib::sim::named_scenario("demo");
@@ -65,10 +65,10 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   store::CalibrationStore store((dir / "cal.json").string(), fs);
   const store::LoadResult loaded = store.load();
   security::SecuritySession security = security::SecuritySession::disabled(clock, random);
-  CalibCoreEngine engine;
+  commands::CalibCoreEngine engine;
   ResponseQueue responses(*codec, tx, clock);
-  WorkerThread worker;
-  CommandStateMachine machine(engine, store, security, worker, responses, clock, loaded);
+  commands::WorkerThread worker;
+  commands::CommandStateMachine machine(engine, store, security, worker, responses, clock, loaded);
   Pipeline pipeline(PipelineConfig{}, *frames, source, tx, &machine, machine.in_effect(),
                     &responses);
 
@@ -82,11 +82,12 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   };
   // Warm-up: every path once (frames, a command of each kind used below, a progress frame).
   run_ticks(500);
-  dispatch_frame(*codec, machine, command({10, 0}));
-  dispatch_frame(*codec, machine, command({11}));
-  dispatch_frame(*codec, machine, command({1, 0, 100}));  // START ELLIPSE, 100 revolutions
+  commands::dispatch_frame(*codec, machine, command({10, 0}));
+  commands::dispatch_frame(*codec, machine, command({11}));
+  commands::dispatch_frame(*codec, machine,
+                           command({1, 0, 100}));  // START ELLIPSE, 100 revolutions
   run_ticks(500);
-  dispatch_frame(*codec, machine, command({2}));  // ABORT
+  commands::dispatch_frame(*codec, machine, command({2}));  // ABORT
   run_ticks(100);
 
   // The counting operator new is in this binary (else the test could not fail).
@@ -100,11 +101,12 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   const std::uint64_t news_before = agw::test::new_calls();
   for (int block = 0; block < 10; ++block) {
     run_ticks(500);
-    dispatch_frame(*codec, machine, command({10, static_cast<std::uint8_t>(block % 8)}));
-    dispatch_frame(*codec, machine, command({11}));
-    dispatch_frame(*codec, machine, command({1, 0, 100}));  // START (progress frames follow)
+    commands::dispatch_frame(*codec, machine, command({10, static_cast<std::uint8_t>(block % 8)}));
+    commands::dispatch_frame(*codec, machine, command({11}));
+    commands::dispatch_frame(*codec, machine,
+                             command({1, 0, 100}));  // START (progress frames follow)
     run_ticks(500);
-    dispatch_frame(*codec, machine, command({2}));  // ABORT
+    commands::dispatch_frame(*codec, machine, command({2}));  // ABORT
   }
   const std::uint64_t news = agw::test::new_calls() - news_before;
   const std::uint64_t frames_sent = tx.count - frames_before;

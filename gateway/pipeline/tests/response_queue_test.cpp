@@ -10,9 +10,9 @@
 namespace agw::gateway {
 namespace {
 
-const CommandFrameCodec& codec() {
-  static const CommandFrameCodec c = [] {
-    auto r = CommandFrameCodec::create(test::parse_dbc(test::project_dbc_text()));
+const commands::CommandFrameCodec& codec() {
+  static const commands::CommandFrameCodec c = [] {
+    auto r = commands::CommandFrameCodec::create(test::parse_dbc(test::project_dbc_text()));
     if (!r) {
       ADD_FAILURE() << r.error();
       std::abort();
@@ -22,10 +22,10 @@ const CommandFrameCodec& codec() {
   return c;
 }
 
-Response read_parameter_ack(std::uint8_t index) {
-  Response r;
-  r.command = static_cast<std::uint8_t>(CommandCode::kReadParameter);
-  r.payload = ParameterPayload{index, 1.0f};
+commands::Response read_parameter_ack(std::uint8_t index) {
+  commands::Response r;
+  r.command = static_cast<std::uint8_t>(commands::CommandCode::kReadParameter);
+  r.payload = commands::ParameterPayload{index, 1.0f};
   return r;
 }
 
