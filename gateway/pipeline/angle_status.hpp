@@ -16,7 +16,7 @@
 
 #include "calib/types.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 /// Values are the DBC's `VAL_ 400 Status` table.
 enum class AngleStatus : std::uint8_t {
@@ -52,4 +52,4 @@ inline constexpr std::uint32_t kDegradingFlags =
 /// "OK", "NOT_CALIBRATED", "CALIBRATING", "DEGRADED", "FAULT" (the DBC names).
 [[nodiscard]] std::string_view to_string(AngleStatus s) noexcept;
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -11,7 +11,7 @@
 #include "gateway/can/status.hpp"
 #include "protocol/can_frame.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 class CanTransmitter {
  public:
@@ -51,4 +51,4 @@ class SocketTransmitter final : public CanTransmitter {
   can::CanSocket* socket_;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -24,7 +24,7 @@
 #include <x86intrin.h>
 #endif
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 [[nodiscard]] inline std::uint64_t read_cycles() noexcept {
 #if defined(__x86_64__)
@@ -106,4 +106,4 @@ class CycleCalibration {
   std::int64_t anchor_mono_ns_ = 0;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

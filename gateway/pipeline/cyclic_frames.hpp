@@ -33,7 +33,7 @@
 #include "protocol/dbc/model.hpp"
 #include "protocol/e2e.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 inline constexpr std::string_view kAngleDataMessage = "AngleData";
 inline constexpr std::string_view kDiagnosticsMessage = "Diagnostics";
@@ -147,4 +147,4 @@ class CyclicFrameEncoder {
   CyclicFrameCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

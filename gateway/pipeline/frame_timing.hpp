@@ -32,7 +32,7 @@
 
 #include "gateway/pipeline/cycle_clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 struct FrameTiming {
   std::uint64_t sequence = 0;         ///< AngleData frames built since start (0-based)
@@ -96,4 +96,4 @@ class FrameTimingRecorder {
   std::uint64_t clock_reads_ = 0;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -48,7 +48,7 @@
 #include "gateway/pipeline/response_queue.hpp"
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 struct PipelineConfig {
   calib::AngleProcessorConfig processor{};
@@ -155,4 +155,4 @@ class Pipeline {
   PipelineCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -19,7 +19,7 @@
 #include "gateway/pipeline/can_transmitter.hpp"
 #include "gateway/security/clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 struct ResponseQueueCounters {
   std::uint64_t responses = 0;   ///< responses handed to send()
@@ -65,4 +65,4 @@ class ResponseQueue final : public commands::ResponseSink {
   ResponseQueueCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -73,12 +73,12 @@ struct GatewayDaemon::Parts {
 
   std::unique_ptr<loop::EventLoop> loop;
   dbc::Database database;
-  std::optional<CyclicFrameEncoder> frames;
+  std::optional<pipeline::CyclicFrameEncoder> frames;
   std::optional<commands::CommandFrameCodec> commands;
   std::unique_ptr<source::SampleSource> source;
   can::CanSocket socket;
   can::InterfaceMonitor monitor;
-  std::unique_ptr<SocketTransmitter> tx;
+  std::unique_ptr<pipeline::SocketTransmitter> tx;
   security::SteadyClock clock;
   security::SystemRandom random;
   store::PosixFileSystem fs;
@@ -86,12 +86,12 @@ struct GatewayDaemon::Parts {
   store::LoadResult loaded;
   std::optional<security::SecuritySession> security;
   std::unique_ptr<commands::CalibCoreEngine> engine;
-  std::unique_ptr<ResponseQueue> responses;
+  std::unique_ptr<pipeline::ResponseQueue> responses;
   std::unique_ptr<commands::WorkerThread> worker;  // after engine and store: joined before they go
   int wake_fd = -1;
   std::unique_ptr<commands::CommandStateMachine> machine;
-  std::unique_ptr<FrameTimingRecorder> timing;
-  std::unique_ptr<Pipeline> pipeline;
+  std::unique_ptr<pipeline::FrameTimingRecorder> timing;
+  std::unique_ptr<pipeline::Pipeline> pipeline;
   SystemdNotifier notifier;
 
   // run-time bookkeeping (event-loop thread)
@@ -101,8 +101,8 @@ struct GatewayDaemon::Parts {
   std::int64_t next_poll_ns = 0, next_housekeeping_ns = 0, next_watchdog_ns = 0;
   std::int64_t watchdog_interval_ns = 0;
   std::uint64_t own_clock_reads = 0;  ///< calibration of the cycle counter, once a second
-  bool cycles_invariant = cycle_counter_invariant();
-  CycleCalibration tick_clock;  ///< the sample tick's time before the timerfd is read
+  bool cycles_invariant = pipeline::cycle_counter_invariant();
+  pipeline::CycleCalibration tick_clock;  ///< the sample tick's time before the timerfd is read
   std::int64_t first_tick_ns = 0, tick_ns = 0;
   std::uint64_t cycle_ticks = 0;  ///< ticks timed by the cycle counter
   bool end_of_stream = false;
@@ -134,7 +134,7 @@ struct GatewayDaemon::Parts {
     std::int64_t due = 0, now = 0;
     const loop::TimerStats before = loop->timer_stats(sample_timer);
     if (tick_clock.usable()) {
-      now = tick_clock.to_mono_ns(read_cycles());
+      now = tick_clock.to_mono_ns(pipeline::read_cycles());
       const std::int64_t previous = ns(before.last_deadline);
       const std::int64_t first = previous != 0 ? previous : first_tick_ns;
       const std::int64_t next = previous != 0 ? previous + tick_ns : first_tick_ns;
@@ -149,10 +149,10 @@ struct GatewayDaemon::Parts {
     if (measure && now == 0) now = timing->now_ns();
     // The process cannot have woken before the deadline that woke it: a counter reading below
     // it is the calibration's error (about half a clock read), not a time.
-    tick(TickTime{due, measure ? std::max(now, due) : due});
+    tick(pipeline::TickTime{due, measure ? std::max(now, due) : due});
   }
 
-  void tick(const TickTime& t) {
+  void tick(const pipeline::TickTime& t) {
     if (config.debug_tick_delay.count() > 0) {
       // Test-only (debug.tick_delay_us): the gateway made slow on its own path, between the
       // wake-up and the send, so that the tests can show their timing checks catch it.
@@ -161,7 +161,7 @@ struct GatewayDaemon::Parts {
                         static_cast<long>(d % 1'000'000'000)};
       ::nanosleep(&ts, nullptr);
     }
-    if (pipeline->tick(t) == TickOutcome::kEndOfStream && !end_of_stream) {
+    if (pipeline->tick(t) == pipeline::TickOutcome::kEndOfStream && !end_of_stream) {
       end_of_stream = true;
       log->notice("{}: end of the recording (replay.on_end = \"stop\"): stopping", source->name());
       loop->stop();
@@ -197,10 +197,10 @@ struct GatewayDaemon::Parts {
   /// record of the next second; the narrowest wins).
   void calibrate_clocks() {
     if (!cycles_invariant) return;
-    CyclePoint point;
-    point.cycles_before = read_cycles();
+    pipeline::CyclePoint point;
+    point.cycles_before = pipeline::read_cycles();
     point.mono_ns = monotonic_ns();
-    point.cycles_after = read_cycles();
+    point.cycles_after = pipeline::read_cycles();
     ++own_clock_reads;
     tick_clock.add(point);
     if (!timing) return;
@@ -292,7 +292,7 @@ struct GatewayDaemon::Parts {
     seen.tx_errors = cc.tx_errors;
     seen.rebinds = cc.rebinds;
 
-    const PipelineCounters& pc = pipeline->counters();
+    const pipeline::PipelineCounters& pc = pipeline->counters();
     if (pc.source_errors > seen.source_errors)
       log->warning("{}: {} read errors ({})", source->name(), pc.source_errors - seen.source_errors,
                    pipeline->last_source_error().message());
@@ -321,7 +321,7 @@ struct GatewayDaemon::Parts {
                    sc.overruns - seen.overruns);
     seen.overruns = sc.overruns;
 
-    const ResponseQueueCounters& rq = responses->counters();
+    const pipeline::ResponseQueueCounters& rq = responses->counters();
     if (rq.expired > seen.expired || rq.overflowed > seen.overflowed)
       log->warning(
           "CalResponse frames dropped: {} not sendable within {} ms, {} for a full "
@@ -334,7 +334,7 @@ struct GatewayDaemon::Parts {
 
   /// The periodic status line (log.status_interval_ms), on the tick's clock.
   void status_line() {
-    const PipelineCounters& pc = pipeline->counters();
+    const pipeline::PipelineCounters& pc = pipeline->counters();
     const calib::AngleOutput& o = pipeline->last_output();
     log->info(
         "status {} angle {:.2f} deg turns {} velocity {:.1f} deg/s, cal {} security {}, "
@@ -357,7 +357,7 @@ struct GatewayDaemon::Parts {
   void log_work() const {
     const loop::LoopCounters lc = loop->counters();
     const can::CanCounters& cc = socket.counters();
-    const PipelineCounters& pc = pipeline->counters();
+    const pipeline::PipelineCounters& pc = pipeline->counters();
     const std::uint64_t clocks =
         lc.clock_reads + own_clock_reads + (timing ? timing->clock_reads() : 0);
     const std::uint64_t total = counted_syscalls();
@@ -430,13 +430,13 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
       if (d.severity == dbc::Severity::kWarning) log.warning("{}", dbc::format(d));
     p->database = std::move(*parsed.database);
   }
-  CyclicFrameOptions fo;
+  pipeline::CyclicFrameOptions fo;
   fo.angle_data_cycle = c.angle_data_cycle;
   fo.diagnostics_cycle = c.diagnostics_cycle;
   fo.fd = c.can_fd;
   fo.brs = c.can_fd_brs;
   fo.source_name = c.dbc_path;
-  auto frames = CyclicFrameEncoder::create(p->database, fo);
+  auto frames = pipeline::CyclicFrameEncoder::create(p->database, fo);
   if (!frames) return std::unexpected(frames.error());
   p->frames.emplace(std::move(*frames));
   auto commands = commands::CommandFrameCodec::create(p->database);
@@ -524,12 +524,12 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   if (ec)
     log.warning("link monitor (rtnetlink): {}; checking the interface once a second instead",
                 ec.message());
-  p->tx = std::make_unique<SocketTransmitter>(p->socket);
+  p->tx = std::make_unique<pipeline::SocketTransmitter>(p->socket);
 
   // ---- commands: engine, responses, worker, state machine
   p->engine = std::make_unique<commands::CalibCoreEngine>(c.engine);
   p->responses =
-      std::make_unique<ResponseQueue>(*p->commands, *p->tx, p->clock, c.response_max_age);
+      std::make_unique<pipeline::ResponseQueue>(*p->commands, *p->tx, p->clock, c.response_max_age);
   p->worker = std::make_unique<commands::WorkerThread>();
   p->wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (p->wake_fd < 0)
@@ -549,16 +549,17 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
                                                                p->loaded, std::move(mc));
 
   // ---- the pipeline
-  if (!c.timing_file.empty()) p->timing = std::make_unique<FrameTimingRecorder>(c.timing_capacity);
-  PipelineConfig pc;
+  if (!c.timing_file.empty())
+    p->timing = std::make_unique<pipeline::FrameTimingRecorder>(c.timing_capacity);
+  pipeline::PipelineConfig pc;
   pc.processor = c.processor;
   pc.tick_period = c.tick_period;
   pc.stale_timeout = c.stale_timeout;
   pc.security_disabled = !c.security_enabled;
   pc.max_samples_per_tick = c.max_samples_per_tick;
-  p->pipeline =
-      std::make_unique<Pipeline>(pc, *p->frames, *p->source, *p->tx, p->machine.get(),
-                                 p->machine->in_effect(), p->responses.get(), p->timing.get());
+  p->pipeline = std::make_unique<pipeline::Pipeline>(pc, *p->frames, *p->source, *p->tx,
+                                                     p->machine.get(), p->machine->in_effect(),
+                                                     p->responses.get(), p->timing.get());
 
   // ---- event-loop registrations
   Parts* parts = p.get();
@@ -587,7 +588,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
         fd, EPOLLIN,
         [parts](std::uint32_t) {
           const std::int64_t now = ns(parts->loop->now());
-          parts->tick(TickTime{now, now});
+          parts->tick(pipeline::TickTime{now, now});
         },
         ec);
     if (ec) return fail_reg("source");
@@ -658,7 +659,7 @@ int GatewayDaemon::run() {
           p.timing->cycle_clock() ? "the cycle counter" : "clock_gettime");
   }
   p.source->stop();
-  const PipelineCounters& pc = p.pipeline->counters();
+  const pipeline::PipelineCounters& pc = p.pipeline->counters();
   p.log->info("{} samples, {} AngleData and {} Diagnostics frames", pc.samples, pc.angle_frames,
               pc.diagnostics_frames);
   p.log_work();

@@ -14,7 +14,7 @@
 
 #include "protocol/e2e_dbc.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace dbc = protocol::dbc;
 namespace {
 
@@ -459,4 +459,4 @@ std::uint8_t CyclicFrameEncoder::encode(const DiagnosticsValues& v,
   return finish(diag_, out);
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -9,7 +9,7 @@
 #include "common/clock.hpp"
 #include "common/text_file.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 FrameTimingRecorder::FrameTimingRecorder(std::size_t capacity)
     : storage_(std::make_unique_for_overwrite<std::byte[]>(capacity * sizeof(FrameTiming))),
@@ -58,4 +58,4 @@ std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::str
   return {};
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -7,7 +7,7 @@
 #include <optional>
 #include <span>
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 Pipeline::Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames,
                    source::SampleSource& source, CanTransmitter& tx,
                    commands::CommandStateMachine* machine, const calib::Calibration& initial,
@@ -191,4 +191,4 @@ void Pipeline::encode_diagnostics_into(protocol::CanFrame& out) noexcept {
   diag_stale_ = stale_;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

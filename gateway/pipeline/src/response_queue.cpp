@@ -1,7 +1,7 @@
 // ResponseQueue: see response_queue.hpp.
 #include "gateway/pipeline/response_queue.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 bool ResponseQueue::try_send(const protocol::CanFrame& frame) noexcept {
   switch (tx_->send(frame)) {
@@ -52,4 +52,4 @@ void ResponseQueue::flush() noexcept {
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 namespace h = calib::health;
@@ -68,4 +68,4 @@ TEST(AngleStatus, NamesAreTheDbcValueTable) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

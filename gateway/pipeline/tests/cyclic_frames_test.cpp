@@ -11,7 +11,7 @@
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "protocol/e2e.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 using test::decoded;
@@ -333,4 +333,4 @@ TEST(CyclicFrameRefusals, MessagesMustBeE2EP11Protected) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -15,7 +15,7 @@
 
 #include "common/clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 FrameTiming record(std::uint64_t seq) {
@@ -121,4 +121,4 @@ TEST(FrameTiming, UnwritableFileIsReported) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

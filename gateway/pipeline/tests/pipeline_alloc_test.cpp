@@ -23,7 +23,7 @@
 #include "gateway/source/sim/sim_source.hpp"
 #include "gateway/store/calibration_store.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -122,4 +122,4 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -12,7 +12,7 @@
 #include "gateway/source/sim/sim_source.hpp"
 #include "protocol/e2e.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 using test::decoded;
@@ -294,4 +294,4 @@ TEST(Pipeline, EndOfStreamIsReported) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -49,8 +49,8 @@ inline protocol::dbc::Database parse_dbc(const std::string& text,
   return std::move(*r.database);
 }
 
-inline CyclicFrameEncoder project_encoder(CyclicFrameOptions o = {}) {
-  auto e = CyclicFrameEncoder::create(parse_dbc(project_dbc_text()), o);
+inline pipeline::CyclicFrameEncoder project_encoder(pipeline::CyclicFrameOptions o = {}) {
+  auto e = pipeline::CyclicFrameEncoder::create(parse_dbc(project_dbc_text()), o);
   if (!e) {
     ADD_FAILURE() << e.error();
     std::abort();
@@ -59,7 +59,7 @@ inline CyclicFrameEncoder project_encoder(CyclicFrameOptions o = {}) {
 }
 
 /// Records every frame; the result of send() and the link indications are set by the test.
-class RecordingTransmitter final : public CanTransmitter {
+class RecordingTransmitter final : public pipeline::CanTransmitter {
  public:
   RecordingTransmitter() { frames.reserve(1 << 16); }
   std::vector<protocol::CanFrame> frames;  ///< frames accepted (result == sent)
@@ -83,7 +83,7 @@ class RecordingTransmitter final : public CanTransmitter {
   void send_batch(std::span<const protocol::CanFrame> batch,
                   std::span<can::SendResult> results) noexcept override {
     ++batches;
-    CanTransmitter::send_batch(batch, results);
+    pipeline::CanTransmitter::send_batch(batch, results);
   }
   std::size_t batches = 0;  ///< send_batch calls
   bool take_tx_overflow() noexcept override { return std::exchange(overflow, false); }

@@ -7,7 +7,7 @@
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "gateway/security/clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 const commands::CommandFrameCodec& codec() {
@@ -97,4 +97,4 @@ TEST(ResponseQueue, FullQueueDropsTheOldestCounted) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline
