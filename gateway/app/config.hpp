@@ -25,7 +25,7 @@
 #include "gateway/source/hw/hw_config.hpp"
 #include "gateway/source/replay/replay_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 enum class SourceKind : std::uint8_t { kSim, kReplay, kHw };
 enum class LogFormat : std::uint8_t { kAuto, kJournal, kPlain };
@@ -120,4 +120,4 @@ struct GatewayConfig {
 /// source is hw). Empty when fine.
 [[nodiscard]] std::string validate(const GatewayConfig& config);
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

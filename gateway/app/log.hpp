@@ -18,7 +18,7 @@
 
 #include "gateway/app/config.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 class Logger {
  public:
@@ -67,4 +67,4 @@ class Logger {
   mutable std::atomic<std::uint64_t> writes_{0};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

@@ -7,9 +7,9 @@
 #include "gateway/app/config.hpp"
 #include "gateway/app/log.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 /// Returns false when a requested setting failed and config.realtime_required is set.
 [[nodiscard]] bool apply_realtime(const GatewayConfig& config, const Logger& log);
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

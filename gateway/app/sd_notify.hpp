@@ -14,7 +14,7 @@
 #include <string_view>
 #include <system_error>
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 class SystemdNotifier {
  public:
@@ -40,4 +40,4 @@ class SystemdNotifier {
   std::optional<std::chrono::microseconds> watchdog_;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

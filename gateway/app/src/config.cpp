@@ -6,7 +6,7 @@
 
 #include "common/text_file.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 std::string_view to_string(SourceKind kind) noexcept {
   switch (kind) {
@@ -69,4 +69,4 @@ std::string validate(const GatewayConfig& c) {
   return {};
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

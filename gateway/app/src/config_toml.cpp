@@ -11,7 +11,7 @@
 #include "calib/sim/scenarios.hpp"
 #include "gateway/app/config.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 namespace {
 
 using calib::io::IoErrc;
@@ -368,4 +368,4 @@ std::expected<GatewayConfig, std::string> parse_config(std::string_view text,
   return c;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

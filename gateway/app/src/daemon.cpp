@@ -39,7 +39,7 @@
 
 #include "common/clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 namespace dbc = protocol::dbc;
 namespace {
 
@@ -666,4 +666,4 @@ int GatewayDaemon::run() {
   return status;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

@@ -20,7 +20,7 @@
 #include "gateway/app/config.hpp"
 #include "gateway/app/log.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 class GatewayDaemon {
  public:
@@ -43,4 +43,4 @@ class GatewayDaemon {
   std::unique_ptr<Parts> p_;
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

@@ -6,7 +6,7 @@
 #include <cerrno>
 #include <cstdlib>
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 namespace {
 
 std::string_view level_word(LogLevel level) noexcept {
@@ -64,4 +64,4 @@ void Logger::write(LogLevel level, std::string_view message) const noexcept {
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

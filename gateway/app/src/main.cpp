@@ -57,10 +57,10 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : kExitConfig;
   }
 
-  Logger log;
-  GatewayConfig config;
+  app::Logger log;
+  app::GatewayConfig config;
   if (!config_file.empty()) {
-    auto loaded = load_config(config_file);
+    auto loaded = app::load_config(config_file);
     if (!loaded) {
       log.error("{}", loaded.error());
       return kExitConfig;
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
   if (!dbc.empty()) config.dbc_path = dbc;
   if (insecure) config.security_enabled = false;
   if (!source.empty()) {
-    if (auto applied = apply_source_spec(config, source); !applied) {
+    if (auto applied = app::apply_source_spec(config, source); !applied) {
       log.error("{}", applied.error());
       return kExitConfig;
     }
@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
     return kExitConfig;
   }
 
-  auto daemon = GatewayDaemon::create(config, log);
+  auto daemon = app::GatewayDaemon::create(config, log);
   if (!daemon) {
     log.error("{}", daemon.error());
     log.error("start-up failed");

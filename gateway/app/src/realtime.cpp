@@ -8,7 +8,7 @@
 #include <cerrno>
 #include <system_error>
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 bool apply_realtime(const GatewayConfig& c, const Logger& log) {
   bool ok = true;
@@ -48,4 +48,4 @@ bool apply_realtime(const GatewayConfig& c, const Logger& log) {
   return ok;
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

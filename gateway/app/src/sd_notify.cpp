@@ -11,7 +11,7 @@
 #include <cstring>
 #include <utility>
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 SystemdNotifier SystemdNotifier::from_environment() {
   SystemdNotifier n;
@@ -71,4 +71,4 @@ std::error_code SystemdNotifier::notify(std::string_view state) const noexcept {
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 namespace {
 
 std::string error_of(const std::string& text) {
@@ -179,4 +179,4 @@ TEST(Config, CrossSectionChecks) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

@@ -17,7 +17,7 @@
 #include "gateway/app/realtime.hpp"
 #include "gateway/app/sd_notify.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 namespace {
 
 /// A datagram socket bound to `address` (leading '\0' = abstract).
@@ -173,4 +173,4 @@ TEST(Realtime, NothingRequestedNothingDone) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

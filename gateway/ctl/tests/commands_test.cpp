@@ -756,7 +756,7 @@ TEST(CommandLine, HarmonicOrders) {
 }
 
 TEST(CommandLine, DefaultsAreTheGatewaysDefaults) {
-  const GatewayConfig gateway;
+  const app::GatewayConfig gateway;
   EXPECT_EQ(kInstalledDbcPath, gateway.dbc_path);
   EXPECT_EQ(kDefaultInterface, gateway.interface);
 }
