@@ -1,4 +1,4 @@
-# gateway/source — sample sources behind gateway::SampleSource (sample_source.hpp).
+# gateway/source — sample sources behind gateway::source::SampleSource (sample_source.hpp).
 add_library(agw_source_api STATIC src/sample_source.cpp)
 target_link_libraries(agw_source_api PUBLIC agw_warnings)
 
