@@ -27,7 +27,7 @@
 #include "protocol/tests/shared_corpus.hpp"
 #include "protocol/tools/stream_io.hpp"
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 namespace {
 
 namespace fs = std::filesystem;
@@ -456,4 +456,4 @@ TEST(BufferedOutput, WritesWhenFullAndReportsWriteErrors) {
 }
 
 }  // namespace
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools

@@ -11,7 +11,7 @@
 #include "protocol/candump.hpp"
 #include "protocol/codec.hpp"
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 
 /// Formats candump records, decoded, into a caller's buffer. Everything a line needs per
 /// message and signal (names, units, resolution, JSON keys) is prepared once, and frames are
@@ -71,4 +71,4 @@ class FrameFormatter {
 /// Whether the message is sent as CAN FD (VFrameFormat *CAN_FD, or longer than 8 bytes).
 [[nodiscard]] bool is_fd_message(const dbc::Message& message, const dbc::Database& db);
 
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools

@@ -8,7 +8,7 @@
 #include <string>
 #include <string_view>
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 
 /// Output collected in memory and written with write(2) when it holds `capacity` bytes, on
 /// flush(), and before the paired LineInput reads (see LineInput::flush_before_read).
@@ -67,4 +67,4 @@ class LineInput {
   int error_ = 0;
 };
 
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools

@@ -23,7 +23,7 @@
 #include "protocol/tools/src/e2e_report.hpp"
 #include "protocol/tools/stream_io.hpp"
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 namespace {
 
 constexpr int kExitOk = 0;
@@ -307,10 +307,11 @@ int run_check(const std::string& dbc_path, bool strict) {
 }
 
 }  // namespace
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools
 
 int main(int argc, char** argv) {
   using namespace agw::protocol;
+  using namespace agw::protocol::tools;
   std::ios::sync_with_stdio(false);
   CLI::App app{"dbc-tool — decode candump logs, encode frames, dump and check DBC files"};
   app.require_subcommand(1);

@@ -5,7 +5,7 @@
 
 #include "protocol/e2e_dbc.hpp"
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 
 E2EReport E2EReport::build(const dbc::Database& database, const DatabaseCodec& codec) {
   E2EReport report;
@@ -136,4 +136,4 @@ std::expected<E2EEncoding, std::string> e2e_encoding(const dbc::Database& databa
   return e;
 }
 
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools

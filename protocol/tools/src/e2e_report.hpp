@@ -18,7 +18,7 @@
 #include "protocol/dbc/model.hpp"
 #include "protocol/e2e.hpp"
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 
 class E2EReport {
  public:
@@ -70,4 +70,4 @@ struct E2EEncoding {
 [[nodiscard]] std::expected<E2EEncoding, std::string> e2e_encoding(
     const dbc::Database& database, const MessageCodec& message, std::span<const SignalValue> given);
 
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools

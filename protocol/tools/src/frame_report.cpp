@@ -12,7 +12,7 @@
 #include <unordered_set>
 #include <vector>
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 namespace {
 
 std::string number(double v) {
@@ -657,4 +657,4 @@ std::string dump_message(const MessageCodec& codec, const dbc::Database& db) {
   return out;
 }
 
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools

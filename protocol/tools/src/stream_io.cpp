@@ -6,7 +6,7 @@
 #include <cerrno>
 #include <cstring>
 
-namespace agw::protocol {
+namespace agw::protocol::tools {
 
 BufferedOutput::BufferedOutput(int fd, std::size_t capacity) : fd_(fd), capacity_(capacity) {
   buffer_.reserve(capacity + 4096);  // a line or two beyond the threshold without growing
@@ -102,4 +102,4 @@ std::optional<std::string_view> LineInput::next() {
   }
 }
 
-}  // namespace agw::protocol
+}  // namespace agw::protocol::tools
