@@ -711,7 +711,7 @@ class CalClient:
 
 
 class MotionTruth:
-    """The shaft of a scenario's motion plan, in closed form (a port of calib/sim/motion.cpp,
+    """The shaft of a scenario's motion plan, in closed form (a port of calib/sim/src/motion.cpp,
     checked against `angle-calib simulate` by the tests): sample n is at t = n / rate. Same
     interface as Truth (rows, rate, t(), shaft(), velocity(), max_acceleration())."""
 

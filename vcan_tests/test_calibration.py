@@ -232,7 +232,7 @@ def in_eval_window(truth, t_max: float = EVAL_S):
 
 
 def test_motion_model_matches_the_simulator(log):
-    # MotionTruth (the tests' truth for the sim source) is a port of calib/sim/motion.cpp:
+    # MotionTruth (the tests' truth for the sim source) is a port of calib/sim/src/motion.cpp:
     # it must equal the simulator's own truth columns exactly, sample by sample.
     scenario = g.scenario_file(log, "eval-check", EVAL_MOTION, sample_rate_hz=1000.0)
     tmp = Path(tempfile.mkdtemp())

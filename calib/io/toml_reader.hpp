@@ -1,7 +1,7 @@
 // calib/io/toml_reader.hpp — reading a TOML document (toml++) into C++ values key by key, with
 // the first problem kept as an IoError at the offending key's or value's file:line:col. The one
 // TOML reader of the tree: the scenario files (scenario_toml.cpp) and the gateway's
-// configuration (gateway/app/config_toml.cpp) are read with it.
+// configuration (gateway/app/src/config_toml.cpp) are read with it.
 //
 // Contract:
 //  - fields(table, path, known): every key of the table must be one of `known` (else

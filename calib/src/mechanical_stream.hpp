@@ -75,7 +75,7 @@ struct HarmonicSolution {
     std::span<const Sample> samples, const ElectricalParams& electrical,
     const AngleReference& reference, const HarmonicFitOptions& options) noexcept;
 
-/// The constant-speed (self-calibration) part of solve_harmonics: calib/motion_fit.cpp.
+/// The constant-speed (self-calibration) part of solve_harmonics: calib/src/motion_fit.cpp.
 [[nodiscard]] std::expected<HarmonicSolution, FitError> solve_self_calibration(
     std::span<const Sample> samples, const ElectricalParams& electrical,
     const HarmonicFitOptions& options) noexcept;

@@ -1,6 +1,6 @@
 // protocol/tests/bit_loop_reference.hpp — the naive signal access every DBC tutorial shows: one
 // bit at a time, Motorola by walking the sawtooth (k → k−1 inside a byte, 8i → 8(i+1)+7). It
-// shares no code or formula with protocol/codec.cpp, so the tests use it as an independent
+// shares no code or formula with protocol/src/codec.cpp, so the tests use it as an independent
 // oracle and the benchmarks as the baseline. Preconditions (not checked): the bits fit `data`.
 #pragma once
 

@@ -1,5 +1,5 @@
 // protocol/tests/p11_reference.hpp — the AUTOSAR E2E Profile 11 CRC written from its description,
-// bit by bit, sharing no code with protocol/e2e.cpp: the tests' independent oracle.
+// bit by bit, sharing no code with protocol/src/e2e.cpp: the tests' independent oracle.
 #pragma once
 
 #include <cstdint>
