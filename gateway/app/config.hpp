@@ -25,7 +25,7 @@
 #include "gateway/source/hw/hw_config.hpp"
 #include "gateway/source/replay/replay_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::app {
 
 enum class SourceKind : std::uint8_t { kSim, kReplay, kHw };
 enum class LogFormat : std::uint8_t { kAuto, kJournal, kPlain };
@@ -62,16 +62,16 @@ struct GatewayConfig {
   std::chrono::milliseconds sim_max_lag{200};
 
   // [replay]
-  ReplayOptions replay{};
+  source::replay::ReplayOptions replay{};
 
   // [hw] (+ subtables)
-  hw::HwSourceConfig hw{};
+  source::hw::HwSourceConfig hw{};
 
   // [processing]
   calib::AngleProcessorConfig processor{};
 
   // [calibration]
-  CalibCoreEngineConfig engine{};
+  commands::CalibCoreEngineConfig engine{};
   std::chrono::milliseconds progress_interval{50};
   std::chrono::milliseconds response_max_age{1000};
   std::chrono::milliseconds command_poll_interval{10};
@@ -120,4 +120,4 @@ struct GatewayConfig {
 /// source is hw). Empty when fine.
 [[nodiscard]] std::string validate(const GatewayConfig& config);
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::app

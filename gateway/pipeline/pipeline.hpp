@@ -48,7 +48,7 @@
 #include "gateway/pipeline/response_queue.hpp"
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 struct PipelineConfig {
   calib::AngleProcessorConfig processor{};
@@ -90,9 +90,10 @@ class Pipeline {
 
   /// `machine` (may be null: then `initial` stays in effect), `responses` and `timing` may be
   /// null. Everything must outlive the pipeline.
-  Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, SampleSource& source,
-           CanTransmitter& tx, CommandStateMachine* machine, const calib::Calibration& initial,
-           ResponseQueue* responses = nullptr, FrameTimingRecorder* timing = nullptr) noexcept;
+  Pipeline(const PipelineConfig& config, CyclicFrameEncoder& frames, source::SampleSource& source,
+           CanTransmitter& tx, commands::CommandStateMachine* machine,
+           const calib::Calibration& initial, ResponseQueue* responses = nullptr,
+           FrameTimingRecorder* timing = nullptr) noexcept;
 
   /// Times on CLOCK_MONOTONIC, the time base of the machine's clock (SteadyClock); `due`
   /// stamps the positions this tick hands to the command machine.
@@ -124,9 +125,9 @@ class Pipeline {
 
   PipelineConfig config_;
   CyclicFrameEncoder* frames_;
-  SampleSource* source_;
+  source::SampleSource* source_;
   CanTransmitter* tx_;
-  CommandStateMachine* machine_;
+  commands::CommandStateMachine* machine_;
   ResponseQueue* responses_;
   FrameTimingRecorder* timing_;
   calib::AngleProcessor processor_;
@@ -154,4 +155,4 @@ class Pipeline {
   PipelineCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -19,7 +19,7 @@
 #include "gateway/pipeline/can_transmitter.hpp"
 #include "gateway/security/clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 
 struct ResponseQueueCounters {
   std::uint64_t responses = 0;   ///< responses handed to send()
@@ -31,15 +31,16 @@ struct ResponseQueueCounters {
   std::uint64_t invalid = 0;     ///< frames the socket refused as inexpressible (a bug)
 };
 
-class ResponseQueue final : public ResponseSink {
+class ResponseQueue final : public commands::ResponseSink {
  public:
   static constexpr std::size_t kCapacity = 16;
 
-  ResponseQueue(const CommandFrameCodec& codec, CanTransmitter& tx, const MonotonicClock& clock,
+  ResponseQueue(const commands::CommandFrameCodec& codec, CanTransmitter& tx,
+                const security::MonotonicClock& clock,
                 std::chrono::milliseconds max_age = std::chrono::milliseconds(1000)) noexcept
       : codec_(&codec), tx_(&tx), clock_(&clock), max_age_(max_age) {}
 
-  void send(const Response& response) noexcept override;
+  void send(const commands::Response& response) noexcept override;
   /// Retries the waiting frames in order until one is refused again.
   void flush() noexcept;
 
@@ -49,14 +50,14 @@ class ResponseQueue final : public ResponseSink {
  private:
   struct Entry {
     protocol::CanFrame frame{};
-    MonotonicTime since{};
+    security::MonotonicTime since{};
   };
   /// true: the frame is gone (sent or dropped for good); false: retry later.
   bool try_send(const protocol::CanFrame& frame) noexcept;
 
-  const CommandFrameCodec* codec_;
+  const commands::CommandFrameCodec* codec_;
   CanTransmitter* tx_;
-  const MonotonicClock* clock_;
+  const security::MonotonicClock* clock_;
   std::chrono::milliseconds max_age_;
   std::array<Entry, kCapacity> ring_{};
   std::size_t head_ = 0;
@@ -64,4 +65,4 @@ class ResponseQueue final : public ResponseSink {
   ResponseQueueCounters counters_{};
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -24,10 +24,10 @@
 
 #include "calib/types.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source {
 
 /// Errors every source may return from read() (category "agw.source"). Device-specific codes
-/// (e.g. hw::HwErrc) have their own categories.
+/// (e.g. source::hw::HwErrc) have their own categories.
 enum class SourceErrc : int {
   kEndOfStream = 1,  ///< no more samples, ever (replay, on_end = stop)
   kNotStarted,       ///< read() before a successful start()
@@ -89,7 +89,7 @@ class SampleSource {
   }
 };
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source
 
 template <>
-struct std::is_error_code_enum<agw::gateway::SourceErrc> : std::true_type {};
+struct std::is_error_code_enum<agw::gateway::source::SourceErrc> : std::true_type {};

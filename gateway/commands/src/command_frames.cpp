@@ -10,7 +10,7 @@
 
 #include "gateway/commands/parameters.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 using protocol::MessageCodec;
@@ -50,7 +50,7 @@ std::vector<NamedValue> cal_state_names() {
 std::vector<NamedValue> security_state_names() {
   std::vector<NamedValue> v;
   for (unsigned s = 0; s <= 3; ++s)
-    v.push_back({std::string(to_string(static_cast<SecurityState>(s))), s});
+    v.push_back({std::string(to_string(static_cast<security::SecurityState>(s))), s});
   return v;
 }
 
@@ -375,4 +375,4 @@ void dispatch_frame(const CommandFrameCodec& codec, CommandStateMachine& machine
   }
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -8,7 +8,7 @@
 
 #include "gateway/commands/parameters.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 double wrap360(double deg) noexcept {
@@ -36,10 +36,11 @@ Result fit_nack(FitFailure f) noexcept {
 
 }  // namespace
 
-CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, CalibrationStore& store,
-                                         SecuritySession& security, JobRunner& jobs,
-                                         ResponseSink& sink, const MonotonicClock& clock,
-                                         const LoadResult& initial, CommandMachineConfig config)
+CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, store::CalibrationStore& store,
+                                         security::SecuritySession& security, JobRunner& jobs,
+                                         ResponseSink& sink, const security::MonotonicClock& clock,
+                                         const store::LoadResult& initial,
+                                         CommandMachineConfig config)
     : engine_(&engine),
       store_(&store),
       security_(&security),
@@ -51,10 +52,10 @@ CommandStateMachine::CommandStateMachine(CalibrationEngine& engine, CalibrationS
       from_sampling_(std::make_unique<TripleBuffer<TimedObservation>>()),
       mailbox_(std::make_shared<Mailbox>()) {
   mailbox_->wake = config_.wake;
-  store_generation_ = initial.status == LoadStatus::kLoaded ? initial.stored.generation : 0;
+  store_generation_ = initial.status == store::LoadStatus::kLoaded ? initial.stored.generation : 0;
   set_invalid(initial.calibration_invalid());
-  put_in_effect(initial.status == LoadStatus::kLoaded ? initial.stored.calibration
-                                                      : calib::Calibration{});
+  put_in_effect(initial.status == store::LoadStatus::kLoaded ? initial.stored.calibration
+                                                             : calib::Calibration{});
 }
 
 // ---- helpers -------------------------------------------------------------------------------
@@ -136,7 +137,8 @@ const calib::Calibration* CommandStateMachine::take_calibration() noexcept {
 }
 
 void CommandStateMachine::observe(const calib::Sample& sample, double angle_deg,
-                                  double measured_deg, bool valid, MonotonicTime at) noexcept {
+                                  double measured_deg, bool valid,
+                                  security::MonotonicTime at) noexcept {
   engine_->feed(sample);
   TimedObservation& slot = from_sampling_->back();
   slot.observation = {angle_deg, measured_deg, valid, sampling_sequence_};
@@ -254,7 +256,7 @@ std::optional<Response> CommandStateMachine::on(const Save&) {
   const auto code = Save::kCode;
   if (auto refused = gate(true, false)) return respond(code, *refused);
   const calib::Calibration to_save = in_effect_;
-  CalibrationStore* store = store_;
+  store::CalibrationStore* store = store_;
   submit(Job::kSave, [store, to_save]() -> JobResult {
     return SaveDone{store->save(to_save), to_save};
   });
@@ -265,11 +267,11 @@ std::optional<Response> CommandStateMachine::on(const Load&) {
   const auto code = Load::kCode;
   if (auto refused = gate(true, false)) return respond(code, *refused);
   // Synchronous: a read of a small file. Refused results change nothing.
-  const LoadResult loaded = store_->load();
+  const store::LoadResult loaded = store_->load();
   switch (loaded.status) {
-    case LoadStatus::kLoaded:
+    case store::LoadStatus::kLoaded:
       break;
-    case LoadStatus::kMissing:
+    case store::LoadStatus::kMissing:
       log(fmt::format("LOAD refused: {}", loaded.message));
       return respond(code, Result::kNackNoStoredCalibration);
     default:
@@ -336,8 +338,8 @@ std::optional<Response> CommandStateMachine::on(const RequestSeed&) {
   const auto seed = security_->request_seed();
   Response r = respond(RequestSeed::kCode, Result::kAck);
   if (!seed) {
-    r.result =
-        seed.error() == SecurityRefusal::kLockedOut ? Result::kNackLockedOut : Result::kNackBusy;
+    r.result = seed.error() == security::SecurityRefusal::kLockedOut ? Result::kNackLockedOut
+                                                                     : Result::kNackBusy;
   }
   r.payload = SeedPayload{seed.value_or(0)};
   return r;
@@ -347,12 +349,12 @@ std::optional<Response> CommandStateMachine::on(const SendKey& c) {
   const auto sent = security_->send_key(c.key);
   if (sent) return respond(SendKey::kCode, Result::kAck);
   switch (sent.error()) {
-    case SecurityRefusal::kLockedOut:
+    case security::SecurityRefusal::kLockedOut:
       return respond(SendKey::kCode, Result::kNackLockedOut);
-    case SecurityRefusal::kWrongKey:
+    case security::SecurityRefusal::kWrongKey:
       return respond(SendKey::kCode, Result::kNackWrongKey);
-    case SecurityRefusal::kNoSeed:
-    case SecurityRefusal::kRandomError:
+    case security::SecurityRefusal::kNoSeed:
+    case security::SecurityRefusal::kRandomError:
       break;
   }
   return respond(SendKey::kCode, Result::kNackWrongState);
@@ -381,7 +383,7 @@ void CommandStateMachine::start_fit() {
 
 void CommandStateMachine::send_progress(bool force) {
   const CollectionProgress p = engine_->progress();
-  const MonotonicTime now = clock_->now();
+  const security::MonotonicTime now = clock_->now();
   const bool changed = p.percent != last_progress_.percent || p.points != last_progress_.points;
   if (!changed) return;
   const bool due = force || p.points != last_progress_.points || p.percent >= 100 ||
@@ -473,4 +475,4 @@ void CommandStateMachine::finish_job(JobResult&& result) {
   sink_->send(respond(Save::kCode, Result::kAck));
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

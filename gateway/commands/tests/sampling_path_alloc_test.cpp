@@ -10,7 +10,7 @@
 #include "gateway/commands/calib_core_engine.hpp"
 #include "gateway/commands/tests/commands_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::commands {
 namespace {
 
 calib::Sample sample(int i) {
@@ -34,12 +34,12 @@ TEST(SamplingPath, CounterCounts) {
 }
 
 TEST(SamplingPath, NoAllocationPerSample) {
-  ManualClock clock;
+  security::ManualClock clock;
   test::ScriptedRandom random;
-  SecuritySession security = SecuritySession::disabled(clock, random);
+  security::SecuritySession security = security::SecuritySession::disabled(clock, random);
   test::TempDir dir;
-  PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  store::PosixFileSystem fs;
+  store::CalibrationStore store(dir.file("cal.json"), fs);
   CalibCoreEngine engine(CalibCoreEngineConfig{4096});  // small: the decimation path runs too
   test::RecordingSink sink;
   test::ManualJobRunner jobs;
@@ -70,4 +70,4 @@ TEST(SamplingPath, NoAllocationPerSample) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::commands

@@ -104,10 +104,10 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(Unlock, SendsRequestSeedThenTheHmacKeyBigEndian) {
   const std::string key_file = testing::write_key_file();
-  const auto secret = load_secret_file(key_file);
+  const auto secret = security::load_secret_file(key_file);
   ASSERT_TRUE(secret) << secret.error();
   constexpr std::uint32_t kSeed = 0xDEADBEEF;
-  const std::uint32_t key = compute_key(*secret, kSeed);
+  const std::uint32_t key = security::compute_key(*secret, kSeed);
   FakeGateway gw;
   gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
     if (f.data[0] == 11)
@@ -756,7 +756,7 @@ TEST(CommandLine, HarmonicOrders) {
 }
 
 TEST(CommandLine, DefaultsAreTheGatewaysDefaults) {
-  const GatewayConfig gateway;
+  const app::GatewayConfig gateway;
   EXPECT_EQ(kInstalledDbcPath, gateway.dbc_path);
   EXPECT_EQ(kDefaultInterface, gateway.interface);
 }

@@ -24,7 +24,7 @@
 #include "gateway/source/tests/source_test_support.hpp"
 #include "gateway/store/calibration_store.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -49,26 +49,26 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   fo.angle_data_cycle = std::chrono::milliseconds(1);  // one AngleData frame per tick
   auto frames = CyclicFrameEncoder::create(db, fo);
   ASSERT_TRUE(frames) << frames.error();
-  auto codec = CommandFrameCodec::create(db);
+  auto codec = commands::CommandFrameCodec::create(db);
   ASSERT_TRUE(codec) << codec.error();
 
   auto scenario = calib::sim::named_scenario("demo");
   ASSERT_TRUE(scenario);
-  SimSource source(*scenario);
-  ASSERT_TRUE(started(source.start()));
+  source::sim::SimSource source(*scenario);
+  ASSERT_TRUE(source::started(source.start()));
 
   test::RecordingTransmitter tx;
   tx.record = false;
-  SteadyClock clock;
-  SystemRandom random;
-  PosixFileSystem fs;
-  CalibrationStore store((dir / "cal.json").string(), fs);
-  const LoadResult loaded = store.load();
-  SecuritySession security = SecuritySession::disabled(clock, random);
-  CalibCoreEngine engine;
+  security::SteadyClock clock;
+  security::SystemRandom random;
+  store::PosixFileSystem fs;
+  store::CalibrationStore store((dir / "cal.json").string(), fs);
+  const store::LoadResult loaded = store.load();
+  security::SecuritySession security = security::SecuritySession::disabled(clock, random);
+  commands::CalibCoreEngine engine;
   ResponseQueue responses(*codec, tx, clock);
-  WorkerThread worker;
-  CommandStateMachine machine(engine, store, security, worker, responses, clock, loaded);
+  commands::WorkerThread worker;
+  commands::CommandStateMachine machine(engine, store, security, worker, responses, clock, loaded);
   Pipeline pipeline(PipelineConfig{}, *frames, source, tx, &machine, machine.in_effect(),
                     &responses);
 
@@ -82,11 +82,12 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   };
   // Warm-up: every path once (frames, a command of each kind used below, a progress frame).
   run_ticks(500);
-  dispatch_frame(*codec, machine, command({10, 0}));
-  dispatch_frame(*codec, machine, command({11}));
-  dispatch_frame(*codec, machine, command({1, 0, 100}));  // START ELLIPSE, 100 revolutions
+  commands::dispatch_frame(*codec, machine, command({10, 0}));
+  commands::dispatch_frame(*codec, machine, command({11}));
+  commands::dispatch_frame(*codec, machine,
+                           command({1, 0, 100}));  // START ELLIPSE, 100 revolutions
   run_ticks(500);
-  dispatch_frame(*codec, machine, command({2}));  // ABORT
+  commands::dispatch_frame(*codec, machine, command({2}));  // ABORT
   run_ticks(100);
 
   // The counting operator new is in this binary (else the test could not fail).
@@ -100,11 +101,12 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
   const std::uint64_t news_before = agw::test::new_calls();
   for (int block = 0; block < 10; ++block) {
     run_ticks(500);
-    dispatch_frame(*codec, machine, command({10, static_cast<std::uint8_t>(block % 8)}));
-    dispatch_frame(*codec, machine, command({11}));
-    dispatch_frame(*codec, machine, command({1, 0, 100}));  // START (progress frames follow)
+    commands::dispatch_frame(*codec, machine, command({10, static_cast<std::uint8_t>(block % 8)}));
+    commands::dispatch_frame(*codec, machine, command({11}));
+    commands::dispatch_frame(*codec, machine,
+                             command({1, 0, 100}));  // START (progress frames follow)
     run_ticks(500);
-    dispatch_frame(*codec, machine, command({2}));  // ABORT
+    commands::dispatch_frame(*codec, machine, command({2}));  // ABORT
   }
   const std::uint64_t news = agw::test::new_calls() - news_before;
   const std::uint64_t frames_sent = tx.count - frames_before;
@@ -120,4 +122,4 @@ TEST(PipelineAllocation, NoneInSteadyStateOverTenThousandTicks) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

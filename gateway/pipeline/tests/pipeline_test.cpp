@@ -13,7 +13,7 @@
 #include "gateway/source/tests/source_test_support.hpp"
 #include "protocol/e2e.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
 using test::decoded;
@@ -23,7 +23,7 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kT0 = 1'000'000 * kMs;  // an arbitrary CLOCK_MONOTONIC start
 
 struct Rig {
-  explicit Rig(SampleSource& source, PipelineConfig config = {}, CyclicFrameOptions fo = {},
+  explicit Rig(source::SampleSource& source, PipelineConfig config = {}, CyclicFrameOptions fo = {},
                FrameTimingRecorder* timing = nullptr)
       : frames(test::project_encoder(fo)),
         pipeline(config, frames, source, tx, nullptr, calib::Calibration{}, nullptr, timing) {}
@@ -211,8 +211,8 @@ TEST(Pipeline, DiagnosticFlagsAreLatchedBetweenDiagnosticsFrames) {
   ASSERT_TRUE(sc.has_value());
   sc->faults[0].start_s = 0.520;
   sc->faults[0].end_s = 0.525;
-  SimSource source(*sc);
-  ASSERT_TRUE(started(source.start()));
+  source::sim::SimSource source(*sc);
+  ASSERT_TRUE(source::started(source.start()));
   Rig rig(source);
   rig.run(0, 1000);
   const auto& dc = rig.frames.diagnostics_codec();
@@ -232,8 +232,8 @@ TEST(Pipeline, DiagnosticFlagsAreLatchedBetweenDiagnosticsFrames) {
 TEST(Pipeline, FaultScenarioGivesFaultStatusAndTheFlag) {
   auto sc = calib::sim::named_scenario("fault-stuck-signal");  // frozen outputs in [2, 4) s
   ASSERT_TRUE(sc.has_value());
-  SimSource source(*sc);
-  ASSERT_TRUE(started(source.start()));
+  source::sim::SimSource source(*sc);
+  ASSERT_TRUE(source::started(source.start()));
   Rig rig(source);
   rig.run(0, 3000);
   const auto& ac = rig.frames.angle_data_codec();
@@ -276,16 +276,16 @@ TEST(Pipeline, SecurityDisabledBit) {
 }
 
 TEST(Pipeline, EndOfStreamIsReported) {
-  class Ending final : public SampleSource {
+  class Ending final : public source::SampleSource {
    public:
     std::string_view name() const noexcept override { return "ending"; }
     std::expected<void, SourceError> start() override { return {}; }
     void stop() noexcept override {}
     std::expected<std::size_t, std::error_code> read(std::span<calib::Sample>,
                                                      std::int64_t) noexcept override {
-      return std::unexpected(make_error_code(SourceErrc::kEndOfStream));
+      return std::unexpected(make_error_code(source::SourceErrc::kEndOfStream));
     }
-    SourceCounters counters() const noexcept override { return {}; }
+    source::SourceCounters counters() const noexcept override { return {}; }
   } source;
   Rig rig(source);
   EXPECT_EQ(rig.pipeline.tick(kT0), TickOutcome::kEndOfStream);
@@ -293,4 +293,4 @@ TEST(Pipeline, EndOfStreamIsReported) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

@@ -7,12 +7,12 @@
 #include "gateway/pipeline/tests/pipeline_test_support.hpp"
 #include "gateway/security/clock.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::pipeline {
 namespace {
 
-const CommandFrameCodec& codec() {
-  static const CommandFrameCodec c = [] {
-    auto r = CommandFrameCodec::create(test::parse_dbc(test::project_dbc_text()));
+const commands::CommandFrameCodec& codec() {
+  static const commands::CommandFrameCodec c = [] {
+    auto r = commands::CommandFrameCodec::create(test::parse_dbc(test::project_dbc_text()));
     if (!r) {
       ADD_FAILURE() << r.error();
       std::abort();
@@ -22,16 +22,16 @@ const CommandFrameCodec& codec() {
   return c;
 }
 
-Response read_parameter_ack(std::uint8_t index) {
-  Response r;
-  r.command = static_cast<std::uint8_t>(CommandCode::kReadParameter);
-  r.payload = ParameterPayload{index, 1.0f};
+commands::Response read_parameter_ack(std::uint8_t index) {
+  commands::Response r;
+  r.command = static_cast<std::uint8_t>(commands::CommandCode::kReadParameter);
+  r.payload = commands::ParameterPayload{index, 1.0f};
   return r;
 }
 
 TEST(ResponseQueue, SentAtOnceWhenTheQueueAcceptsIt) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
   q.send(read_parameter_ack(1));
   ASSERT_EQ(tx.frames.size(), 1u);
@@ -43,7 +43,7 @@ TEST(ResponseQueue, SentAtOnceWhenTheQueueAcceptsIt) {
 
 TEST(ResponseQueue, RefusedResponsesAreRetriedInOrder) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
   tx.result = can::SendResult::kQueueFull;
   q.send(read_parameter_ack(1));
@@ -67,7 +67,7 @@ TEST(ResponseQueue, RefusedResponsesAreRetriedInOrder) {
 
 TEST(ResponseQueue, OldResponsesExpireCounted) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock, std::chrono::milliseconds(1000));
   tx.result = can::SendResult::kQueueFull;
   q.send(read_parameter_ack(1));
@@ -83,7 +83,7 @@ TEST(ResponseQueue, OldResponsesExpireCounted) {
 
 TEST(ResponseQueue, FullQueueDropsTheOldestCounted) {
   test::RecordingTransmitter tx;
-  ManualClock clock;
+  security::ManualClock clock;
   ResponseQueue q(codec(), tx, clock);
   tx.result = can::SendResult::kQueueFull;
   for (unsigned i = 0; i < ResponseQueue::kCapacity + 3; ++i)
@@ -97,4 +97,4 @@ TEST(ResponseQueue, FullQueueDropsTheOldestCounted) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::pipeline

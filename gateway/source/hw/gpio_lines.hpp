@@ -22,7 +22,7 @@
 
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 
 struct LineEdge {
   std::int64_t t_ns = 0;  ///< CLOCK_MONOTONIC, nanoseconds
@@ -83,4 +83,4 @@ class GpioChip {
       const LineRequest& req, bool initial) = 0;
 };
 
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw

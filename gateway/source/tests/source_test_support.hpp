@@ -8,7 +8,7 @@
 
 #include "gateway/source/sample_source.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source {
 
 /// ASSERT_TRUE(started(source.start())): success, or a failure naming the message and the code.
 inline ::testing::AssertionResult started(const std::expected<void, SourceError>& r) {
@@ -17,4 +17,4 @@ inline ::testing::AssertionResult started(const std::expected<void, SourceError>
          << r.error().message << " (" << r.error().code.message() << ")";
 }
 
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source

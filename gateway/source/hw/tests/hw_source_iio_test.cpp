@@ -10,7 +10,7 @@
 #include "gateway/source/hw/tests/hw_rig.hpp"
 #include "gateway/source/tests/source_test_support.hpp"
 
-namespace agw::gateway::hw::test {
+namespace agw::gateway::source::hw::test {
 namespace {
 
 constexpr double kVoltTol = 1e-12;  // pure arithmetic on exact inputs: rounding only
@@ -350,7 +350,7 @@ TEST_P(HwSourceStartFailure, NamesWhatIsMissing) {
     EXPECT_EQ(rig.tree.read("buffer/enable"), "0");
   }
   std::vector<calib::Sample> out(4);
-  EXPECT_EQ(src.read(out, 0).error(), make_error_code(SourceErrc::kNotStarted));
+  EXPECT_EQ(src.read(out, 0).error(), make_error_code(source::SourceErrc::kNotStarted));
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -417,4 +417,4 @@ TEST(HwSourceIio, MissingGpioChipThroughLibgpiodNamesTheDeviceNode) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw::test
+}  // namespace agw::gateway::source::hw::test

@@ -12,7 +12,7 @@
 
 #include "gateway/source/tests/source_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source::replay {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -76,7 +76,7 @@ TEST_F(Replay, StopReportsEndOfStreamOnceTheRowsAreDone) {
   EXPECT_EQ(*s.read(out, kT0 + 50 * kMs), 9u);
   const auto r = s.read(out, kT0 + 60 * kMs);
   ASSERT_FALSE(r.has_value());
-  EXPECT_EQ(r.error(), make_error_code(SourceErrc::kEndOfStream));
+  EXPECT_EQ(r.error(), make_error_code(source::SourceErrc::kEndOfStream));
   EXPECT_FALSE(s.read(out, kT0 + 70 * kMs).has_value());  // final
   EXPECT_TRUE(s.at_end());
 }
@@ -144,4 +144,4 @@ TEST_F(Replay, MissingFileAndTooShortLoop) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::replay

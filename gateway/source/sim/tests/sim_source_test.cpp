@@ -11,7 +11,7 @@
 #include "calib/sim/simulator.hpp"
 #include "gateway/source/tests/source_test_support.hpp"
 
-namespace agw::gateway {
+namespace agw::gateway::source::sim {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -30,7 +30,7 @@ TEST(SimSource, StartValidatesTheScenario) {
   const std::string& what = failed.error().message;
   EXPECT_NE(what.find("sample_rate_hz"), std::string::npos) << what;
   std::array<calib::Sample, 4> out{};
-  EXPECT_EQ(s.read(out, kT0).error(), make_error_code(SourceErrc::kNotStarted));
+  EXPECT_EQ(s.read(out, kT0).error(), make_error_code(source::SourceErrc::kNotStarted));
 }
 
 TEST(SimSource, PacedFromTheFirstReadAndIdenticalToTheSimulator) {
@@ -120,4 +120,4 @@ TEST(SimSource, AStallPausesSimulatedTime) {
 }
 
 }  // namespace
-}  // namespace agw::gateway
+}  // namespace agw::gateway::source::sim

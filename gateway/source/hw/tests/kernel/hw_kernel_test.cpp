@@ -25,7 +25,7 @@
 #include "gateway/source/hw/hw_source.hpp"
 #include "gateway/source/tests/source_test_support.hpp"
 
-namespace agw::gateway::hw {
+namespace agw::gateway::source::hw {
 namespace {
 
 namespace fs = std::filesystem;
@@ -253,4 +253,4 @@ TEST_F(KernelIio, UnbindIsALossAndRebindAReconnect) {
 }
 
 }  // namespace
-}  // namespace agw::gateway::hw
+}  // namespace agw::gateway::source::hw
