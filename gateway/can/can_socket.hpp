@@ -16,8 +16,10 @@
 //    EPOLLIN/EPOLLERR.
 //  - Link loss is a state, not a failure: ENETDOWN → down (still bound: the kernel resumes
 //    delivery by itself when the interface comes up); ENODEV/ENXIO → absent (the kernel unbound
-//    the socket). refresh_link() re-reads the interface (index, IFF_UP) and re-binds to a new
-//    index; on_link_event() calls it for InterfaceMonitor events that concern this interface.
+//    the socket). refresh_link() re-reads the interface (index, IFF_UP; an RTM_GETLINK round
+//    trip, which waits for the kernel's rtnl lock) and re-binds to a new index. on_link_event()
+//    applies an up/down event of the bound interface as it is, without that round trip, and
+//    calls refresh_link() for the rest (lost notifications, removal, a new index).
 //    The fd never changes, so the event-loop registration stays valid; filters and the error
 //    mask are re-applied on re-bind (the kernel drops them when the interface is removed).
 //  - The per-frame path (send, receive) does no allocation and no locking.
@@ -87,7 +89,10 @@ struct CanCounters {
   std::uint64_t link_up = 0;          ///< transitions into LinkState::kUp (not counting open())
   std::uint64_t rebinds = 0;          ///< successful binds to a new ifindex after the first bind
   std::uint64_t rebind_failures = 0;  ///< bind() failures while re-binding
-  CanErrorCounters errors;            ///< error frames by class
+  /// RTM_GETLINK round trips (refresh_link()): each takes the kernel's rtnl lock, so the loop
+  /// makes one only at open, for a lost notification, removal or a new index — not on up/down.
+  std::uint64_t link_queries = 0;
+  CanErrorCounters errors;  ///< error frames by class
 };
 
 class CanSocket {
@@ -140,8 +145,9 @@ class CanSocket {
   /// than the socket is bound to → bind (counted in rebinds); then up/down from IFF_UP.
   /// Returns an error only for unexpected failures (the link state covers the rest).
   std::error_code refresh_link() noexcept;
-  /// Feeds an InterfaceMonitor event; refreshes when it concerns this interface (by name or
-  /// index) or is a resync. Returns true if the link state changed.
+  /// Feeds an InterfaceMonitor event that concerns this interface (by name or index) or is a
+  /// resync: up/down of the bound index is taken from the event, the rest refreshes. Returns
+  /// true if the link state changed.
   bool on_link_event(const LinkEvent& event) noexcept;
 
  private:

@@ -75,6 +75,7 @@ struct GatewayDaemon::Parts {
   std::unique_ptr<source::SampleSource> source;
   can::CanSocket socket;
   can::InterfaceMonitor monitor;
+  bool monitor_failed = false;  ///< its socket failed: housekeeping polls the link instead
   std::unique_ptr<pipeline::SocketTransmitter> tx;
   security::SteadyClock clock;
   security::SystemRandom random;
@@ -261,9 +262,12 @@ struct GatewayDaemon::Parts {
 
   void housekeeping() {
     calibrate_clocks();
-    // The netlink monitor reports link changes; this check covers a monitor that could not be
-    // opened or missed an event (and costs nothing while the link is up).
-    if (socket.link_state() != can::LinkState::kUp) socket.refresh_link();
+    // The netlink monitor reports link changes (lost notifications included, as a resync), and
+    // the socket applies up/down without asking the kernel. Only without a working monitor is
+    // the interface polled here: each poll is an RTM_GETLINK, which waits for the kernel's rtnl
+    // lock, and `ip link` holds that lock for tens of milliseconds.
+    if ((!monitor.is_open() || monitor_failed) && socket.link_state() != can::LinkState::kUp)
+      socket.refresh_link();
     note_link();
     if (error_frames_suppressed > 0) {
       log->warning("CAN {}: {} more error frames in the last second (not logged one by one)",
@@ -573,7 +577,8 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
   if (p->monitor.is_open()) {
     const auto r = p->loop->add_fd(p->monitor.fd(), EPOLLIN, [parts](std::uint32_t) {
       auto on_event = [parts](const can::LinkEvent& e) { parts->socket.on_link_event(e); };
-      parts->monitor.drain(on_event);
+      // A monitor that cannot be read any more hands link checks to housekeeping's poll.
+      if (const auto e = parts->monitor.drain(on_event); e) parts->monitor_failed = true;
       parts->note_link();
     });
     if (!r) return fail_reg("link monitor", r.error());

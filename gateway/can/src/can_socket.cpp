@@ -189,6 +189,7 @@ std::error_code CanSocket::apply_receive_filters() noexcept {
 
 std::error_code CanSocket::refresh_link() noexcept {
   if (fd_ < 0) return CanErrc::kNotOpen;
+  ++counters_.link_queries;
   const auto link = query_link(interface());
   if (!link) {
     if (link.error() == std::errc::no_such_device) {
@@ -239,6 +240,17 @@ bool CanSocket::on_link_event(const LinkEvent& event) noexcept {
                     event.name_view() == interface();
   if (!ours) return false;
   const LinkState before = link_;
+  // Up or down of the interface this socket is bound to: the event carries the new IFF_UP, so
+  // it is applied as it is. An RTM_GETLINK request would take the kernel's rtnl lock, which the
+  // `ip link` that caused the event may still hold (tens of ms on `down`, which waits for an RCU
+  // grace period; longer in a loaded guest), and the caller is the real-time loop.
+  if (!event.resync && !event.removed && ifindex_ != 0 && event.ifindex == ifindex_ &&
+      link_ != LinkState::kAbsent && event.name_view() == interface()) {
+    clear_pending_error(fd_);  // ENETDOWN from before describes the past this event replaces
+    set_link(event.up ? LinkState::kUp : LinkState::kDown);
+    return link_ != before;
+  }
+  // Anything else (a lost notification, removal, a new index, a rename) re-reads the kernel.
   if (event.removed && event.ifindex == ifindex_) set_link(LinkState::kAbsent);
   (void)refresh_link();
   return link_ != before;

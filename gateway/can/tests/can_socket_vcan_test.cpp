@@ -542,9 +542,10 @@ class LinkRig {
       const CanCounters& c = s.counters();
       return fmt::format(
           "{}: {} ifindex {} tx {} tx_link_down {} tx_errors {} rx {} link_down {} absent {} "
-          "up {} rebinds {} rebind_failures {}",
+          "up {} rebinds {} rebind_failures {} link_queries {}",
           who, to_string(s.link_state()), s.ifindex(), c.tx_frames, c.tx_link_down, c.tx_errors,
-          c.rx_frames, c.link_down, c.link_absent, c.link_up, c.rebinds, c.rebind_failures);
+          c.rx_frames, c.link_down, c.link_absent, c.link_up, c.rebinds, c.rebind_failures,
+          c.link_queries);
     };
     return fmt::format("{}; {}; probe saw {} frames, {} after restore; monitor events {}",
                        one("gateway", gw_), one("probe", probe_.socket()), received_,
@@ -598,6 +599,7 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
   LinkRig rig(vc.name());
   ASSERT_FALSE(rig.ec_) << rig.ec_.message();
   const int index_before = rig.gw_.ifindex();
+  const std::uint64_t queries_before = rig.gw_.counters().link_queries;
   std::uint64_t down_at = 0;
   std::uint64_t down_ticks_seen = 0;
   rig.script_ = [&](std::uint64_t tick) {
@@ -622,6 +624,8 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
   EXPECT_EQ(c.link_up, 1u);
   EXPECT_EQ(c.rebinds, 0u) << "down/up keeps the binding";
   EXPECT_EQ(rig.gw_.ifindex(), index_before);
+  EXPECT_EQ(c.link_queries, queries_before)
+      << "up/down is taken from the monitor's events: no RTM_GETLINK (rtnl lock) on the loop";
   EXPECT_GE(c.tx_link_down, 19u) << "frames while down are dropped and counted";
   ASSERT_GE(rig.transitions_.size(), 2u);
   EXPECT_EQ(rig.transitions_.front(), LinkState::kDown);
