@@ -187,8 +187,10 @@ TEST(EventLoop, TimerKnowsTheDeadlineOfItsLatestExpiration) {
   ASSERT_FALSE(loop.arm_periodic(t, first, 3ms));
   ASSERT_FALSE(loop.run_once(1s));
   ASSERT_EQ(calls.size(), 1u);
-  EXPECT_EQ(calls[0].first, 1u);
-  EXPECT_EQ(calls[0].second, first);  // no clock read: the grid and the count
+  // Usually 1 expiration; more when the host ran this process more than 3 ms late. Either way
+  // the deadline is the grid's, from the count alone (no clock read).
+  ASSERT_GE(calls[0].first, 1u);
+  EXPECT_EQ(calls[0].second, first + ns(3ms) * static_cast<std::int64_t>(calls[0].first - 1));
   std::this_thread::sleep_for(10ms);  // ≥ 3 more deadlines pass without a wake-up
   ASSERT_FALSE(loop.run_once(1s));
   ASSERT_EQ(calls.size(), 2u);
