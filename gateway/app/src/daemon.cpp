@@ -462,7 +462,7 @@ std::expected<std::unique_ptr<GatewayDaemon>, std::string> GatewayDaemon::create
       break;
   }
   if (const auto started = p->source->start(); !started) {
-    const SourceError& e = started.error();
+    const source::SourceError& e = started.error();
     return std::unexpected(fmt::format("source {}: {}", p->source->name(),
                                        e.message.empty() ? e.code.message() : e.message));
   }

@@ -279,7 +279,7 @@ TEST(Pipeline, EndOfStreamIsReported) {
   class Ending final : public source::SampleSource {
    public:
     std::string_view name() const noexcept override { return "ending"; }
-    std::expected<void, SourceError> start() override { return {}; }
+    std::expected<void, source::SourceError> start() override { return {}; }
     void stop() noexcept override {}
     std::expected<std::size_t, std::error_code> read(std::span<calib::Sample>,
                                                      std::int64_t) noexcept override {

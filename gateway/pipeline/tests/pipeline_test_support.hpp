@@ -108,7 +108,7 @@ class ScriptedSource final : public source::SampleSource {
   bool fail_reads = false;
 
   [[nodiscard]] std::string_view name() const noexcept override { return "scripted"; }
-  std::expected<void, SourceError> start() override { return {}; }
+  std::expected<void, source::SourceError> start() override { return {}; }
   void stop() noexcept override {}
   std::expected<std::size_t, std::error_code> read(std::span<calib::Sample> out,
                                                    std::int64_t now_ns) noexcept override {
