@@ -31,10 +31,22 @@
 #include "protocol/can_frame.hpp"
 #include "protocol/codec.hpp"
 #include "protocol/dbc/model.hpp"
+#include "protocol/signal_binder.hpp"
 
 namespace agw::gateway {
 
 inline constexpr std::uint8_t kCalCommandLength = 8;
+
+/// The signals of CalResponse, by the DBC's names: what the gateway writes (CommandFrameCodec)
+/// and what angle-gateway-ctl reads (gateway/ctl's CalProtocol).
+struct CalResponseSignals {
+  protocol::SignalHandle command, result, cal_state, security_state, rejected_command,
+      parameter_index, parameter_value, parameter_integer, seed, progress, collected_revolutions,
+      collected_points, result_index, result_value, result_count;
+};
+/// Finds every CalResponseSignals signal through `binder` (bound to CalResponse's codec); a
+/// missing one is the binder's error.
+[[nodiscard]] CalResponseSignals bind_cal_response_signals(protocol::SignalBinder& binder);
 
 /// Why a frame is not a command: answer (with `nack` for the frame's byte 0 `command`) or ignore.
 struct FrameRejection {
@@ -62,11 +74,6 @@ class CommandFrameCodec {
     protocol::SignalHandle command, method, revolutions, harmonic_orders, reference_angle,
         zero_angle, direction, parameter_index, key;
   };
-  struct ResponseSignals {
-    protocol::SignalHandle command, result, cal_state, security_state, rejected_command,
-        parameter_index, parameter_value, parameter_integer, seed, progress, collected_revolutions,
-        collected_points, result_index, result_value, result_count;
-  };
   CommandFrameCodec(protocol::MessageCodec command, protocol::MessageCodec response)
       : command_codec_(std::move(command)), response_codec_(std::move(response)) {}
 
@@ -77,7 +84,7 @@ class CommandFrameCodec {
   protocol::MessageCodec command_codec_;
   protocol::MessageCodec response_codec_;
   CommandSignals in_{};
-  ResponseSignals out_{};
+  CalResponseSignals out_{};
   std::uint32_t command_id_ = 0;
   bool command_extended_ = false;
   std::uint32_t response_id_ = 0;

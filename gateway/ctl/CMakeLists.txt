@@ -10,7 +10,7 @@ add_library(agw_gateway_ctl STATIC
   src/commands.cpp
   src/calibration.cpp)
 target_link_libraries(agw_gateway_ctl
-  PUBLIC agw_warnings agw_protocol agw_dbc agw_gateway_can agw_gateway_loop agw_gateway_security
+  PUBLIC agw_warnings agw_protocol agw_dbc agw_gateway_commands agw_gateway_can agw_gateway_loop agw_gateway_security
   PRIVATE agw_calib fmt::fmt nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(agw_gateway_ctl PRIVATE
   AGW_CTL_BUILD_DIR="${PROJECT_BINARY_DIR}"

@@ -25,6 +25,7 @@
 #include <variant>
 #include <vector>
 
+#include "gateway/commands/command_frames.hpp"
 #include "protocol/can_frame.hpp"
 #include "protocol/codec.hpp"
 #include "protocol/dbc/model.hpp"
@@ -158,11 +159,7 @@ class CalProtocol {
   struct {
     protocol::SignalHandle command, parameter_index;
   } in_{};
-  struct {
-    protocol::SignalHandle command, result, cal_state, security_state, rejected_command,
-        parameter_index, parameter_value, parameter_integer, seed, progress, collected_revolutions,
-        collected_points, result_index, result_value, result_count;
-  } out_{};
+  CalResponseSignals out_{};
   struct {
     std::uint64_t read_parameter = 0, invalid_command = 0, progress = 0, result = 0,
                   end_of_results = 0, ack = 0;

@@ -77,47 +77,23 @@ std::vector<NamedValue> result_index_names() {
   return v;
 }
 
-/// Finds signals and checks value tables, collecting the first problem.
-class Binder {
- public:
-  explicit Binder(const MessageCodec& codec) : codec_(codec) {}
-
-  SignalHandle signal(std::string_view name) {
-    const auto h = codec_.find_signal(name);
-    if (!h) {
-      fail(fmt::format("message {} has no signal {}", codec_.message().name, name));
-      return {};
-    }
-    return *h;
-  }
-  void values(SignalHandle h, const std::vector<NamedValue>& expected) {
-    if (!h.valid()) return;
-    for (const NamedValue& nv : expected) {
-      const auto raw = codec_.find_choice(h, nv.name);
-      if (!raw) {
-        fail(fmt::format("{}.{}: value table has no \"{}\"", codec_.message().name,
-                         codec_.signal(h).name, nv.name));
-      } else if (*raw != nv.value) {
-        fail(fmt::format("{}.{}: \"{}\" is {} in the DBC, this build implements it as {}",
-                         codec_.message().name, codec_.signal(h).name, nv.name, *raw, nv.value));
-      }
+/// Checks that the value table of `h` gives each name the number this build implements.
+void check_values(protocol::SignalBinder& binder, SignalHandle h,
+                  const std::vector<NamedValue>& expected) {
+  for (const NamedValue& nv : expected) {
+    const auto raw = binder.choice(h, nv.name);
+    if (raw && *raw != nv.value) {
+      const MessageCodec& codec = binder.codec();
+      binder.fail(fmt::format("{}.{}: \"{}\" is {} in the DBC, this build implements it as {}",
+                              codec.message().name, codec.signal(h).name, nv.name, *raw, nv.value));
     }
   }
-  void fail(std::string what) {
-    if (error_.empty()) error_ = std::move(what);
-  }
-  [[nodiscard]] const std::string& error() const { return error_; }
-
- private:
-  const MessageCodec& codec_;
-  std::string error_;
-};
+}
 
 /// The DBC's multiplexing must select, for every value this build sends, the signal it writes:
 /// RejectedCommand under INVALID_COMMAND, ParameterInteger / ParameterValue by the parameter's
 /// kind, ResultValue for the figures and ResultCount for END_OF_RESULTS. Empty when it does.
-template <typename Signals>
-std::string check_branches(const MessageCodec& codec, const Signals& out) {
+std::string check_branches(const MessageCodec& codec, const CalResponseSignals& out) {
   std::array<std::uint8_t, kCalCommandLength> p{};
   const auto with = [&](std::uint64_t command, SignalHandle sub, std::uint64_t value) {
     p.fill(0);
@@ -163,6 +139,24 @@ const protocol::dbc::Message* find_message(const protocol::dbc::Database& db,
 
 }  // namespace
 
+CalResponseSignals bind_cal_response_signals(protocol::SignalBinder& binder) {
+  return {binder.signal("Command"),
+          binder.signal("Result"),
+          binder.signal("CalState"),
+          binder.signal("SecurityState"),
+          binder.signal("RejectedCommand"),
+          binder.signal("ParameterIndex"),
+          binder.signal("ParameterValue"),
+          binder.signal("ParameterInteger"),
+          binder.signal("Seed"),
+          binder.signal("Progress"),
+          binder.signal("CollectedRevolutions"),
+          binder.signal("CollectedPoints"),
+          binder.signal("ResultIndex"),
+          binder.signal("ResultValue"),
+          binder.signal("ResultCount")};
+}
+
 std::expected<CommandFrameCodec, std::string> CommandFrameCodec::create(
     const protocol::dbc::Database& database) {
   const auto* command = find_message(database, "CalCommand");
@@ -193,38 +187,25 @@ std::expected<CommandFrameCodec, std::string> CommandFrameCodec::create(
   c.response_id_ = response->id;
   c.response_extended_ = response->extended;
 
-  Binder in(c.command_codec_);
+  protocol::SignalBinder in(c.command_codec_);
   c.in_ = {in.signal("Command"),        in.signal("Method"),         in.signal("Revolutions"),
            in.signal("HarmonicOrders"), in.signal("ReferenceAngle"), in.signal("ZeroAngle"),
            in.signal("Direction"),      in.signal("ParameterIndex"), in.signal("Key")};
-  in.values(c.in_.command, command_names(false));
-  in.values(c.in_.method, {{"ELLIPSE", 0}, {"HARMONIC_CONSTANT_SPEED", 1}, {"MULTIPOINT", 2}});
-  in.values(c.in_.direction, {{"CCW", 0}, {"CW", 1}});
-  in.values(c.in_.parameter_index, parameter_names());
+  check_values(in, c.in_.command, command_names(false));
+  check_values(in, c.in_.method,
+               {{"ELLIPSE", 0}, {"HARMONIC_CONSTANT_SPEED", 1}, {"MULTIPOINT", 2}});
+  check_values(in, c.in_.direction, {{"CCW", 0}, {"CW", 1}});
+  check_values(in, c.in_.parameter_index, parameter_names());
   if (!in.error().empty()) return std::unexpected(in.error());
 
-  Binder out(c.response_codec_);
-  c.out_ = {out.signal("Command"),
-            out.signal("Result"),
-            out.signal("CalState"),
-            out.signal("SecurityState"),
-            out.signal("RejectedCommand"),
-            out.signal("ParameterIndex"),
-            out.signal("ParameterValue"),
-            out.signal("ParameterInteger"),
-            out.signal("Seed"),
-            out.signal("Progress"),
-            out.signal("CollectedRevolutions"),
-            out.signal("CollectedPoints"),
-            out.signal("ResultIndex"),
-            out.signal("ResultValue"),
-            out.signal("ResultCount")};
-  out.values(c.out_.command, command_names(true));
-  out.values(c.out_.result, result_names());
-  out.values(c.out_.cal_state, cal_state_names());
-  out.values(c.out_.security_state, security_state_names());
-  out.values(c.out_.parameter_index, parameter_names());
-  out.values(c.out_.result_index, result_index_names());
+  protocol::SignalBinder out(c.response_codec_);
+  c.out_ = bind_cal_response_signals(out);
+  check_values(out, c.out_.command, command_names(true));
+  check_values(out, c.out_.result, result_names());
+  check_values(out, c.out_.cal_state, cal_state_names());
+  check_values(out, c.out_.security_state, security_state_names());
+  check_values(out, c.out_.parameter_index, parameter_names());
+  check_values(out, c.out_.result_index, result_index_names());
   if (!out.error().empty()) return std::unexpected(out.error());
   if (std::string e = check_branches(c.response_codec_, c.out_); !e.empty())
     return std::unexpected(e);

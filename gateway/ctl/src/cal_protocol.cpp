@@ -6,43 +6,13 @@
 #include <bit>
 #include <cmath>
 
+#include "protocol/signal_binder.hpp"
+
 namespace agw::gateway::ctl {
 namespace {
 
 using protocol::MessageCodec;
 using protocol::SignalHandle;
-
-/// Finds signals and value names, keeping the first problem.
-class Binder {
- public:
-  explicit Binder(const MessageCodec& codec) : codec_(codec) {}
-  SignalHandle signal(std::string_view name) {
-    const auto h = codec_.find_signal(name);
-    if (!h) {
-      fail(fmt::format("message {} has no signal {}", codec_.message().name, name));
-      return {};
-    }
-    return *h;
-  }
-  std::uint64_t code(SignalHandle h, std::string_view name) {
-    if (!h.valid()) return 0;
-    const auto raw = codec_.find_choice(h, name);
-    if (!raw) {
-      fail(fmt::format("{}.{}: value table has no \"{}\"", codec_.message().name,
-                       codec_.signal(h).name, name));
-      return 0;
-    }
-    return *raw;
-  }
-  void fail(std::string what) {
-    if (error_.empty()) error_ = std::move(what);
-  }
-  [[nodiscard]] const std::string& error() const { return error_; }
-
- private:
-  const MessageCodec& codec_;
-  std::string error_;
-};
 
 std::string_view name_or_empty(const MessageCodec& codec, SignalHandle h, std::uint64_t raw) {
   const std::string* text = codec.choice_text(h, raw);
@@ -77,32 +47,18 @@ std::expected<CalProtocol, std::string> CalProtocol::create(
   p.command_msg_ = {command->id, command->extended};
   p.response_msg_ = {response->id, response->extended};
 
-  Binder in(p.command_codec_);
+  protocol::SignalBinder in(p.command_codec_);
   p.in_ = {in.signal("Command"), in.signal("ParameterIndex")};
-  p.codes_.read_parameter = in.code(p.in_.command, "READ_PARAMETER");
+  p.codes_.read_parameter = in.choice(p.in_.command, "READ_PARAMETER").value_or(0);
   if (!in.error().empty()) return std::unexpected(in.error());
 
-  Binder out(p.response_codec_);
-  p.out_ = {out.signal("Command"),
-            out.signal("Result"),
-            out.signal("CalState"),
-            out.signal("SecurityState"),
-            out.signal("RejectedCommand"),
-            out.signal("ParameterIndex"),
-            out.signal("ParameterValue"),
-            out.signal("ParameterInteger"),
-            out.signal("Seed"),
-            out.signal("Progress"),
-            out.signal("CollectedRevolutions"),
-            out.signal("CollectedPoints"),
-            out.signal("ResultIndex"),
-            out.signal("ResultValue"),
-            out.signal("ResultCount")};
-  p.codes_.invalid_command = out.code(p.out_.command, "INVALID_COMMAND");
-  p.codes_.progress = out.code(p.out_.command, "CALIBRATION_PROGRESS");
-  p.codes_.result = out.code(p.out_.command, "CALIBRATION_RESULT");
-  p.codes_.end_of_results = out.code(p.out_.result_index, "END_OF_RESULTS");
-  p.codes_.ack = out.code(p.out_.result, "ACK");
+  protocol::SignalBinder out(p.response_codec_);
+  p.out_ = bind_cal_response_signals(out);
+  p.codes_.invalid_command = out.choice(p.out_.command, "INVALID_COMMAND").value_or(0);
+  p.codes_.progress = out.choice(p.out_.command, "CALIBRATION_PROGRESS").value_or(0);
+  p.codes_.result = out.choice(p.out_.command, "CALIBRATION_RESULT").value_or(0);
+  p.codes_.end_of_results = out.choice(p.out_.result_index, "END_OF_RESULTS").value_or(0);
+  p.codes_.ack = out.choice(p.out_.result, "ACK").value_or(0);
   if (!out.error().empty()) return std::unexpected(out.error());
   return p;
 }
