@@ -263,6 +263,15 @@ void print_timing(Context& ctx) {
   if (ctx.options.json) ctx.say("{}", timing_json(t, offset));
 }
 
+/// The rest of a calibration from `phase` on: await_fit(), then conclude() with its result; the
+/// timing split is printed either way.
+int fit_and_conclude(Context& ctx, Phase phase, bool multipoint, bool interactive) {
+  auto fit = await_fit(ctx, phase, multipoint, interactive);
+  const int st = fit ? conclude(ctx, *fit) : fit.error();
+  print_timing(ctx);
+  return st;
+}
+
 }  // namespace
 
 int run_calibrate(Context& ctx) {
@@ -294,14 +303,7 @@ int run_calibrate(Context& ctx) {
         "`angle-gateway-ctl finish`");
     return kExitOk;
   }
-  auto fit = await_fit(ctx, Phase::kCollecting, multipoint, multipoint);
-  if (!fit) {
-    print_timing(ctx);
-    return fit.error();
-  }
-  const int st = conclude(ctx, *fit);
-  print_timing(ctx);
-  return st;
+  return fit_and_conclude(ctx, Phase::kCollecting, multipoint, multipoint);
 }
 
 int run_finish(Context& ctx) {
@@ -310,14 +312,7 @@ int run_finish(Context& ctx) {
   ctx.fit_from = r->received;
   if (!ctx.options.json)
     ctx.say("FINISH: {} (CalState {})", r->answer.result_name, r->answer.cal_state_name);
-  auto fit = await_fit(ctx, Phase::kFitting, false, false);
-  if (!fit) {
-    print_timing(ctx);
-    return fit.error();
-  }
-  const int st = conclude(ctx, *fit);
-  print_timing(ctx);
-  return st;
+  return fit_and_conclude(ctx, Phase::kFitting, false, false);
 }
 
 }  // namespace agw::gateway::ctl::detail

@@ -438,20 +438,28 @@ TEST(Calibrate, UnlocksFirstWithAKeyFile) {
             (std::vector<std::string>{"REQUEST_SEED", "SEND_KEY", "START_CALIBRATION", "SAVE"}));
 }
 
-TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
-  // Progress every 100 ms for ever: the gateway is alive, the collection does not end.
-  FakeGateway gw;
-  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+/// A gateway that answers START_CALIBRATION (COLLECTING) and then sends CALIBRATION_PROGRESS
+/// frames in `cal_state` with `progress` every 100 ms for 10 s, but never a result; other
+/// commands get ACK in IDLE.
+void progress_without_result(FakeGateway& gw, std::string_view cal_state,
+                             std::vector<std::pair<std::string, double>> progress) {
+  gw.on_command = [&gw, cal_state,
+                   progress](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
     const std::string c = testing::command_name(f);
     if (c == "START_CALIBRATION") {
       for (int i = 1; i <= 100; ++i)
-        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", "COLLECTING", "UNLOCKED",
-                            {{"Progress", 1}, {"CollectedRevolutions", 0.01}}),
+        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", cal_state, "UNLOCKED", progress),
                    gw.clock + i * 100ms);
       return {response(c, "ACK", "COLLECTING")};
     }
     return {response(c, "ACK", "IDLE")};
   };
+}
+
+TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
+  // Progress every 100 ms for ever: the gateway is alive, the collection does not end.
+  FakeGateway gw;
+  progress_without_result(gw, "COLLECTING", {{"Progress", 1}, {"CollectedRevolutions", 0.01}});
   const Outcome o =
       run_ctl(gw, {"calibrate", "--method", "ellipse", "--collect-timeout", "2", "--save"});
   EXPECT_EQ(o.status, kExitNoAnswer) << o.err;
@@ -463,17 +471,7 @@ TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
 TEST(Calibrate, FitThatNeverEndsIsAbortedAtTheFitTimeout) {
   // The collection ends (FITTING), then progress frames keep the link alive but no result comes.
   FakeGateway gw;
-  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
-    const std::string c = testing::command_name(f);
-    if (c == "START_CALIBRATION") {
-      for (int i = 1; i <= 100; ++i)
-        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", "FITTING", "UNLOCKED",
-                            {{"Progress", 100}, {"CollectedRevolutions", 1}}),
-                   gw.clock + i * 100ms);
-      return {response(c, "ACK", "COLLECTING")};
-    }
-    return {response(c, "ACK", "IDLE")};
-  };
+  progress_without_result(gw, "FITTING", {{"Progress", 100}, {"CollectedRevolutions", 1}});
   const Outcome o = run_ctl(gw, {"calibrate", "--method", "ellipse", "--fit-timeout", "3"});
   EXPECT_EQ(o.status, kExitNoAnswer) << o.err;
   EXPECT_EQ(gw.sent_commands(), (std::vector<std::string>{"START_CALIBRATION", "ABORT"}));
