@@ -292,15 +292,22 @@ bool StatementParser::parse_mux_indicator(std::string_view mux, Signal& signal) 
   return true;
 }
 
+std::optional<std::string> StatementParser::expect_unique_name(std::string_view keyword,
+                                                               std::string_view what,
+                                                               std::string_view kind) {
+  lex_.skip_space();
+  const SourceLocation at = lex_.here();
+  auto name = lex_.expect_name(what);
+  if (name && !defined_names_.insert(fmt::format("{} {}", keyword, *name)).second)
+    sink_.quirk(at, fmt::format("second {} named '{}'", kind, *name));
+  return name;
+}
+
 bool StatementParser::parse_value_table() {
   return terminated("VAL_TABLE_", database_.value_tables, [&](ValueTable& table) {
-    lex_.skip_space();
-    const SourceLocation at = lex_.here();
-    auto name = lex_.expect_name("a value table name after VAL_TABLE_");
+    auto name =
+        expect_unique_name("VAL_TABLE_", "a value table name after VAL_TABLE_", "value table");
     if (!name) return false;
-    if (!defined_names_.insert("VAL_TABLE_ " + *name).second) {
-      sink_.quirk(at, fmt::format("second value table named '{}'", *name));
-    }
     table.name = std::move(*name);
     return parse_value_descriptions(table.entries);
   });
@@ -308,13 +315,9 @@ bool StatementParser::parse_value_table() {
 
 bool StatementParser::parse_environment_variable() {
   return terminated("EV_", database_.environment_variables, [&](EnvironmentVariable& ev) {
-    lex_.skip_space();
-    const SourceLocation at = lex_.here();
-    auto name = lex_.expect_name("an environment variable name after EV_");
+    auto name =
+        expect_unique_name("EV_", "an environment variable name after EV_", "environment variable");
     if (!name) return false;
-    if (!defined_names_.insert("EV_ " + *name).second) {
-      sink_.quirk(at, fmt::format("second environment variable named '{}'", *name));
-    }
     ev.name = std::move(*name);
     if (!lex_.expect_char(':', "after the environment variable name")) return false;
     const auto type = lex_.expect_uint("the type 0 (integer), 1 (float) or 2 (string)", 2);

@@ -62,6 +62,10 @@ class StatementParser {
   bool message_id_from_raw(std::uint32_t raw, SourceLocation at, Message& message);
   bool parse_signal(SourceLocation at);
   static bool parse_mux_indicator(std::string_view mux, Signal& signal);
+  /// The name of a `keyword` object that should be unique (`what`: what expect_name() reports
+  /// missing); a second one of the name is a quirk ("second <kind> named '…'"), read all the same.
+  std::optional<std::string> expect_unique_name(std::string_view keyword, std::string_view what,
+                                                std::string_view kind);
   bool parse_value_table();
   bool parse_environment_variable();
 
