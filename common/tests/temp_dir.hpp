@@ -20,6 +20,9 @@ class TempDir {
   }
   ~TempDir() {
     std::error_code ec;
+    // A test may have taken the write permission away (a read-only directory): give it back.
+    std::filesystem::permissions(path_, std::filesystem::perms::owner_all,
+                                 std::filesystem::perm_options::add, ec);
     std::filesystem::remove_all(path_, ec);
   }
   TempDir(const TempDir&) = delete;

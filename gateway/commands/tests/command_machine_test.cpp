@@ -23,12 +23,12 @@ class Machine : public test::MachineFixture {
     if (tick) sample_tick();
     const MachineSnapshot before = machine_->snapshot();
     const test::EngineCalls calls = engine_.calls;
-    const std::string file = test::read_bytes(dir_.file("cal.json"));
+    const std::string file = test::read_bytes((dir_ / "cal.json").string());
     const Response r = send(c);
     EXPECT_EQ(r.result, nack) << to_string(code_of(c)) << ": got " << to_string(r.result);
     EXPECT_EQ(machine_->snapshot(), before) << to_string(code_of(c));
     EXPECT_EQ(engine_.calls, calls);
-    EXPECT_EQ(test::read_bytes(dir_.file("cal.json")), file);
+    EXPECT_EQ(test::read_bytes((dir_ / "cal.json").string()), file);
     EXPECT_EQ(machine_->take_calibration(), nullptr);
   }
   std::vector<Response> unasked_since(std::size_t from) const {
@@ -512,10 +512,10 @@ TEST_F(Machine, SetDirectionValues) {
 
 TEST_F(Machine, ResetDefaultsPutsDefaultsInEffectButKeepsTheFile) {
   unlock();
-  const std::string file = test::read_bytes(dir_.file("cal.json"));
+  const std::string file = test::read_bytes((dir_ / "cal.json").string());
   EXPECT_EQ(send(ResetDefaults{}).result, Result::kAck);
   EXPECT_EQ(machine_->in_effect(), calib::Calibration{});
-  EXPECT_EQ(test::read_bytes(dir_.file("cal.json")), file);
+  EXPECT_EQ(test::read_bytes((dir_ / "cal.json").string()), file);
   EXPECT_EQ(send(Load{}).result, Result::kAck);
   EXPECT_EQ(machine_->in_effect(), test::stored_calibration());
 }
@@ -530,7 +530,7 @@ TEST_F(Machine, SaveWritesTheCalibrationInEffect) {
   ASSERT_EQ(send(Save{}).result, Result::kAck);
   EXPECT_EQ(machine_->state(), CalState::kSaved);
   PosixFileSystem real;
-  CalibrationStore reader(dir_.file("cal.json"), real);
+  CalibrationStore reader((dir_ / "cal.json").string(), real);
   const LoadResult r = reader.load();
   ASSERT_EQ(r.status, LoadStatus::kLoaded) << r.message;
   EXPECT_EQ(r.stored.calibration, expected);
@@ -562,7 +562,7 @@ TEST_F(Machine, FailedSaveIsAStorageErrorAndChangesNothing) {
     SCOPED_TRACE(static_cast<int>(step));
     {
       PosixFileSystem real;
-      CalibrationStore writer(dir_.file("cal.json"), real);
+      CalibrationStore writer((dir_ / "cal.json").string(), real);
       ASSERT_TRUE(writer.save(test::stored_calibration()));
     }
     make_machine();
@@ -576,7 +576,7 @@ TEST_F(Machine, FailedSaveIsAStorageErrorAndChangesNothing) {
     fs_.fail_step = test::FaultStep::kNone;
     // The old file is intact and still loads.
     PosixFileSystem real;
-    CalibrationStore reader(dir_.file("cal.json"), real);
+    CalibrationStore reader((dir_ / "cal.json").string(), real);
     EXPECT_EQ(reader.load().stored.calibration, test::stored_calibration());
     // A retry works.
     EXPECT_EQ(send(Save{}).result, Result::kAck);
@@ -594,9 +594,9 @@ TEST_F(Machine, DirectoryFsyncFailureIsReportedToo) {
 TEST_F(Machine, LoadOfAMissingOrBrokenFileChangesNothing) {
   unlock();
   ASSERT_EQ(send(ResetDefaults{}).result, Result::kAck);
-  std::filesystem::remove(dir_.file("cal.json"));
+  std::filesystem::remove((dir_ / "cal.json").string());
   expect_refused(Load{}, Result::kNackNoStoredCalibration);
-  test::write_bytes(dir_.file("cal.json"), "{ half a file");
+  test::write_bytes((dir_ / "cal.json").string(), "{ half a file");
   expect_refused(Load{}, Result::kNackStorageError);
   EXPECT_NE(log_.back().find("LOAD refused"), std::string::npos);
   EXPECT_EQ(machine_->in_effect(), calib::Calibration{});
@@ -632,20 +632,15 @@ TEST_F(Machine, RejectAnswersWithCurrentStatesAndChangesNothing) {
 
 /// A whole session with a real worker thread and a sampling thread running all the time.
 TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
-  ManualClock clock;
-  test::ScriptedRandom random;
-  SecuritySession security = SecuritySession::disabled(clock, random);
-  test::TempDir dir;
-  PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  test::UnsecuredStoreParts parts;
   test::FakeEngine engine;
   test::RecordingSink sink;
   std::atomic<int> wakes{0};
   CommandMachineConfig config;
   config.wake = [&] { ++wakes; };
   WorkerThread worker;
-  auto machine = std::make_unique<CommandStateMachine>(engine, store, security, worker, sink, clock,
-                                                       store.load(), config);
+  auto machine = std::make_unique<CommandStateMachine>(
+      engine, parts.store, parts.security, worker, sink, parts.clock, parts.store.load(), config);
 
   std::atomic<bool> stop{false};
   std::atomic<long> swaps{0};
@@ -656,7 +651,7 @@ TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
         seen = *c;
         ++swaps;
       }
-      machine->observe(calib::Sample{}, 1.0, 2.0, true, clock.now());
+      machine->observe(calib::Sample{}, 1.0, 2.0, true, parts.clock.now());
     }
   });
 
@@ -685,7 +680,7 @@ TEST(MachineThreads, SessionWithWorkerAndSamplingThread) {
   stop = true;
   sampler.join();
   EXPECT_EQ(seen, test::FakeEngine::default_outcome().calibration);
-  EXPECT_EQ(store.load().stored.calibration, seen);
+  EXPECT_EQ(parts.store.load().stored.calibration, seen);
   machine.reset();  // before the worker: the machine waits for no job here
 }
 

@@ -98,11 +98,23 @@ inline calib::Calibration stored_calibration() {
   return sample_calibration(0.25);
 }
 
+/// What a machine needs besides its engine, job runner and sink, for the tests that wire one
+/// by hand: a manual clock, security off, and a store on the real file system in a fresh
+/// directory (nothing stored).
+struct UnsecuredStoreParts {
+  ManualClock clock;
+  ScriptedRandom random;
+  SecuritySession security = SecuritySession::disabled(clock, random);
+  TempDir dir;
+  PosixFileSystem fs;
+  CalibrationStore store{(dir / "cal.json").string(), fs};
+};
+
 class MachineFixture : public ::testing::Test {
  protected:
   MachineFixture() {
     PosixFileSystem real;
-    CalibrationStore writer(dir_.file("cal.json"), real);
+    CalibrationStore writer((dir_ / "cal.json").string(), real);
     EXPECT_TRUE(writer.save(stored_calibration()));
     initial_ = store_.load();
     EXPECT_EQ(initial_.status, LoadStatus::kLoaded) << initial_.message;
@@ -180,7 +192,7 @@ class MachineFixture : public ::testing::Test {
   ScriptedRandom random_;
   TempDir dir_;
   FaultInjectingFileSystem fs_;
-  CalibrationStore store_{dir_.file("cal.json"), fs_};
+  CalibrationStore store_{(dir_ / "cal.json").string(), fs_};
   LoadResult initial_;
   FakeEngine engine_;
   ManualJobRunner jobs_;

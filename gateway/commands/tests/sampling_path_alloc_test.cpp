@@ -34,22 +34,18 @@ TEST(SamplingPath, CounterCounts) {
 }
 
 TEST(SamplingPath, NoAllocationPerSample) {
-  ManualClock clock;
-  test::ScriptedRandom random;
-  SecuritySession security = SecuritySession::disabled(clock, random);
-  test::TempDir dir;
-  PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  test::UnsecuredStoreParts parts;
   CalibCoreEngine engine(CalibCoreEngineConfig{4096});  // small: the decimation path runs too
   test::RecordingSink sink;
   test::ManualJobRunner jobs;
-  CommandStateMachine machine(engine, store, security, jobs, sink, clock, store.load());
+  CommandStateMachine machine(engine, parts.store, parts.security, jobs, sink, parts.clock,
+                              parts.store.load());
   machine.handle(StartCalibration{Method::kEllipse, 100, 0});
   ASSERT_EQ(machine.state(), CalState::kCollecting);
 
   for (int i = 0; i < 1000; ++i) {  // warm-up
     (void)machine.take_calibration();
-    machine.observe(sample(i), 0.0, 0.0, true, clock.now());
+    machine.observe(sample(i), 0.0, 0.0, true, parts.clock.now());
   }
   std::uint64_t sampling = 0;  // operator new calls on the sampling side
   long swaps = 0;
@@ -61,7 +57,7 @@ TEST(SamplingPath, NoAllocationPerSample) {
     }
     const std::uint64_t before = agw::test::new_calls();
     if (machine.take_calibration() != nullptr) ++swaps;
-    machine.observe(sample(i), 0.0, 0.0, true, clock.now());
+    machine.observe(sample(i), 0.0, 0.0, true, parts.clock.now());
     sampling += agw::test::new_calls() - before;
   }
   EXPECT_EQ(sampling, 0u) << "allocations on the sampling path";

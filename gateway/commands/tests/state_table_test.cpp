@@ -95,7 +95,7 @@ TEST_P(StateTable, CommandInState) {
 
   const MachineSnapshot before = machine_->snapshot();
   const test::EngineCalls calls_before = engine_.calls;
-  const std::string file_before = test::read_bytes(dir_.file("cal.json"));
+  const std::string file_before = test::read_bytes((dir_ / "cal.json").string());
 
   const Response r = send(command);
   EXPECT_EQ(r.command, static_cast<std::uint8_t>(code_of(command)));
@@ -110,7 +110,7 @@ TEST_P(StateTable, CommandInState) {
   if (r.result != Result::kAck) {
     EXPECT_EQ(machine_->snapshot(), before) << "a refused command changed the machine";
     EXPECT_EQ(engine_.calls, calls_before) << "a refused command reached the engine";
-    EXPECT_EQ(test::read_bytes(dir_.file("cal.json")), file_before);
+    EXPECT_EQ(test::read_bytes((dir_ / "cal.json").string()), file_before);
     EXPECT_EQ(machine_->take_calibration(), nullptr) << "a refused command changed the angle";
   }
   EXPECT_TRUE(jobs_.jobs.size() <= 1u);

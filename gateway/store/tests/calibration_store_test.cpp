@@ -148,7 +148,7 @@ TEST(CalibrationFile, GarbageNeverLoads) {
 TEST(CalibrationStore, SaveThenLoad) {
   TempDir dir;
   PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  CalibrationStore store((dir / "cal.json").string(), fs);
   EXPECT_EQ(store.load().status, LoadStatus::kMissing);
   EXPECT_EQ(store.generation(), 0u);
   const auto g1 = store.save(test::sample_calibration());
@@ -159,7 +159,7 @@ TEST(CalibrationStore, SaveThenLoad) {
   EXPECT_EQ(*g2, 2u);
   EXPECT_FALSE(std::filesystem::exists(store.temporary_path()));
 
-  CalibrationStore again(dir.file("cal.json"), fs);
+  CalibrationStore again((dir / "cal.json").string(), fs);
   const LoadResult r = again.load();
   ASSERT_EQ(r.status, LoadStatus::kLoaded) << r.message;
   EXPECT_EQ(r.stored.calibration, test::sample_calibration(1.0));
@@ -171,13 +171,13 @@ TEST(CalibrationStore, SaveThenLoad) {
 TEST(CalibrationStore, RefusesToStoreWhatItCouldNotLoad) {
   TempDir dir;
   PosixFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  CalibrationStore store((dir / "cal.json").string(), fs);
   calib::Calibration c = test::sample_calibration();
   c.electrical.beta_rad = std::numeric_limits<double>::quiet_NaN();
   const auto r = store.save(c);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().step, SaveStep::kValidate);
-  EXPECT_FALSE(std::filesystem::exists(dir.file("cal.json")));
+  EXPECT_FALSE(std::filesystem::exists((dir / "cal.json").string()));
   EXPECT_FALSE(std::filesystem::exists(store.temporary_path()));
   c = test::sample_calibration();
   c.direction = 0;
@@ -208,10 +208,10 @@ TEST_P(SaveFailure, LeavesPreviousCalibrationIntactAndLoadable) {
   const StepCase p = GetParam();
   TempDir dir;
   FaultInjectingFileSystem fs;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  CalibrationStore store((dir / "cal.json").string(), fs);
   const calib::Calibration old_cal = test::sample_calibration();
   ASSERT_TRUE(store.save(old_cal));
-  const std::string old_bytes = test::read_bytes(dir.file("cal.json"));
+  const std::string old_bytes = test::read_bytes((dir / "cal.json").string());
 
   fs.fail_step = p.fault;
   fs.fail_errno = p.err;
@@ -219,10 +219,10 @@ TEST_P(SaveFailure, LeavesPreviousCalibrationIntactAndLoadable) {
   const auto r = store.save(test::sample_calibration(5.0));
   ASSERT_FALSE(r) << "the save must report the failure";
   EXPECT_EQ(r.error().step, p.expected_step) << r.error().message;
-  EXPECT_TRUE(r.error().message.starts_with(dir.file("cal.json"))) << r.error().message;
+  EXPECT_TRUE(r.error().message.starts_with((dir / "cal.json").string())) << r.error().message;
 
   PosixFileSystem real;
-  CalibrationStore reader(dir.file("cal.json"), real);
+  CalibrationStore reader((dir / "cal.json").string(), real);
   const LoadResult loaded = reader.load();
   ASSERT_EQ(loaded.status, LoadStatus::kLoaded) << loaded.message;
   if (p.expected_step == SaveStep::kFsyncDirectory) {
@@ -230,7 +230,7 @@ TEST_P(SaveFailure, LeavesPreviousCalibrationIntactAndLoadable) {
     EXPECT_EQ(loaded.stored.calibration, test::sample_calibration(5.0));
     EXPECT_EQ(store.generation(), 2u);
   } else {
-    EXPECT_EQ(test::read_bytes(dir.file("cal.json")), old_bytes) << "old file changed";
+    EXPECT_EQ(test::read_bytes((dir / "cal.json").string()), old_bytes) << "old file changed";
     EXPECT_EQ(loaded.stored.calibration, old_cal);
     EXPECT_EQ(store.generation(), 1u);
     EXPECT_FALSE(std::filesystem::exists(store.temporary_path())) << "temporary file left";
@@ -261,7 +261,7 @@ TEST(CalibrationStore, FailedFirstSaveLeavesNoFile) {
   TempDir dir;
   FaultInjectingFileSystem fs;
   fs.fail_step = FaultStep::kFsync;
-  CalibrationStore store(dir.file("cal.json"), fs);
+  CalibrationStore store((dir / "cal.json").string(), fs);
   EXPECT_FALSE(store.save(test::sample_calibration()));
   EXPECT_EQ(store.load().status, LoadStatus::kMissing);
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));

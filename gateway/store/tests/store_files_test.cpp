@@ -21,7 +21,7 @@ using test::TempDir;
 
 class StoreFiles : public ::testing::Test {
  protected:
-  std::string path() const { return dir_.file("calibration.json"); }
+  std::string path() const { return (dir_ / "calibration.json").string(); }
   std::string good_file() const { return encode_calibration_file(test::sample_calibration(), 9); }
   LoadResult load() {
     CalibrationStore store(path(), fs_);

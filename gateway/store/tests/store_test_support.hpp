@@ -1,5 +1,5 @@
-// Test support for the store tests: a temporary directory, sample calibrations, a file-system
-// wrapper that fails a chosen step, and re-sealing a payload with a valid checksum.
+// Test support for the store tests: a temporary directory (common's), sample calibrations, a
+// file-system wrapper that fails a chosen step, and re-sealing a payload with a valid checksum.
 #pragma once
 
 #include <openssl/evp.h>
@@ -18,30 +18,11 @@
 #include "calib/types.hpp"
 #include "gateway/store/file_system.hpp"
 
+#include "common/tests/temp_dir.hpp"
+
 namespace agw::gateway::test {
 
-/// A fresh directory under the system temp dir, removed with its content at the end.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "agw-store-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr)
-      throw std::system_error(errno, std::system_category());
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::permissions(path_, std::filesystem::perms::owner_all, ec);
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
-  [[nodiscard]] std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
+using common::test::TempDir;
 
 inline std::string read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
