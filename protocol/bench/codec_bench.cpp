@@ -24,24 +24,14 @@
 #include "protocol/codec.hpp"
 #include "protocol/e2e.hpp"
 #include "protocol/tests/bit_loop_reference.hpp"
+#include "protocol/tests/signal_builder.hpp"
 
 namespace agw::protocol {
 namespace {
 
-dbc::Signal sig(const char* name, std::uint32_t start, std::uint32_t length, bool motorola,
-                bool is_signed, double factor, double offset, double min, double max) {
-  dbc::Signal s;
-  s.name = name;
-  s.start_bit = start;
-  s.length = length;
-  s.byte_order = motorola ? dbc::ByteOrder::kBigEndian : dbc::ByteOrder::kLittleEndian;
-  s.is_signed = is_signed;
-  s.factor = factor;
-  s.offset = offset;
-  s.minimum = min;
-  s.maximum = max;
-  return s;
-}
+constexpr auto kIntel = dbc::ByteOrder::kLittleEndian;
+constexpr auto kMotorola = dbc::ByteOrder::kBigEndian;
+using test::make_signal;
 
 // 8 signals filling 64 bits: Intel and Motorola, signed, scaled, byte-crossing.
 dbc::Message bench_message() {
@@ -50,14 +40,14 @@ dbc::Message bench_message() {
   m.name = "Bench8";
   m.size = 8;
   m.signals = {
-      sig("A", 0, 8, false, false, 1, 0, 0, 255),
-      sig("B", 8, 4, false, false, 1, 0, 0, 15),
-      sig("C", 12, 4, false, false, 1, 0, 0, 15),
-      sig("D", 16, 16, false, false, 0.01, 0, 0, 655.35),
-      sig("E", 32, 10, false, true, 0.5, 0, -256, 255.5),
-      sig("F", 42, 6, false, false, 1, 0, 0, 63),
-      sig("G", 55, 4, true, false, 1, 0, 0, 15),
-      sig("H", 51, 12, true, true, 0.1, -10, -214.8, 194.7),
+      make_signal("A", 0, 8, kIntel, false, 1, 0, 0, 255),
+      make_signal("B", 8, 4, kIntel, false, 1, 0, 0, 15),
+      make_signal("C", 12, 4, kIntel, false, 1, 0, 0, 15),
+      make_signal("D", 16, 16, kIntel, false, 0.01, 0, 0, 655.35),
+      make_signal("E", 32, 10, kIntel, true, 0.5, 0, -256, 255.5),
+      make_signal("F", 42, 6, kIntel, false, 1, 0, 0, 63),
+      make_signal("G", 55, 4, kMotorola, false, 1, 0, 0, 15),
+      make_signal("H", 51, 12, kMotorola, true, 0.1, -10, -214.8, 194.7),
   };
   return m;
 }
@@ -167,13 +157,13 @@ dbc::Message angle_data_message() {
   m.name = "AngleData";
   m.size = 8;
   m.signals = {
-      sig("Crc", 0, 8, false, false, 1, 0, 0, 255),
-      sig("AliveCounter", 8, 4, false, false, 1, 0, 0, 14),
-      sig("Status", 12, 3, false, false, 1, 0, 0, 4),
-      sig("SecurityDisabled", 15, 1, false, false, 1, 0, 0, 1),
-      sig("Angle", 16, 16, false, false, 0.01, 0, 0, 359.99),
-      sig("Turns", 32, 14, false, true, 1, 0, -8191, 8191),
-      sig("Velocity", 46, 18, false, true, 0.5, 0, -65535, 65535),
+      make_signal("Crc", 0, 8, kIntel, false, 1, 0, 0, 255),
+      make_signal("AliveCounter", 8, 4, kIntel, false, 1, 0, 0, 14),
+      make_signal("Status", 12, 3, kIntel, false, 1, 0, 0, 4),
+      make_signal("SecurityDisabled", 15, 1, kIntel, false, 1, 0, 0, 1),
+      make_signal("Angle", 16, 16, kIntel, false, 0.01, 0, 0, 359.99),
+      make_signal("Turns", 32, 14, kIntel, true, 1, 0, -8191, 8191),
+      make_signal("Velocity", 46, 18, kIntel, true, 0.5, 0, -65535, 65535),
   };
   // The VAL_ tables of the DBC: the whole-frame decode looks choices up, the baseline does not.
   m.signals[2].choices = {
@@ -190,17 +180,17 @@ dbc::Message radar_track_message() {
   m.name = "RadarTrack";
   m.size = 8;
   m.signals = {
-      sig("TrackId", 7, 6, true, false, 1, 0, 0, 63),
-      sig("Status", 1, 2, true, false, 1, 0, 0, 3),
-      sig("Range", 15, 12, true, false, 0.05, 0, 0, 204.75),
-      sig("Angle", 19, 10, true, true, 0.1, 0, -51.2, 51.1),
-      sig("RangeRate", 25, 11, true, true, 0.05, 0, -51.2, 51.15),
-      sig("Moving", 46, 1, true, false, 1, 0, 0, 1),
-      sig("Width", 45, 4, true, false, 0.25, 0, 0, 3.75),
-      sig("Quality", 41, 2, true, false, 1, 0, 0, 3),
-      sig("Amplitude", 55, 8, true, true, 0.5, -20, -84, 43.5),
-      sig("Counter", 63, 4, true, false, 1, 0, 0, 15),
-      sig("Crc4", 59, 4, true, false, 1, 0, 0, 15),
+      make_signal("TrackId", 7, 6, kMotorola, false, 1, 0, 0, 63),
+      make_signal("Status", 1, 2, kMotorola, false, 1, 0, 0, 3),
+      make_signal("Range", 15, 12, kMotorola, false, 0.05, 0, 0, 204.75),
+      make_signal("Angle", 19, 10, kMotorola, true, 0.1, 0, -51.2, 51.1),
+      make_signal("RangeRate", 25, 11, kMotorola, true, 0.05, 0, -51.2, 51.15),
+      make_signal("Moving", 46, 1, kMotorola, false, 1, 0, 0, 1),
+      make_signal("Width", 45, 4, kMotorola, false, 0.25, 0, 0, 3.75),
+      make_signal("Quality", 41, 2, kMotorola, false, 1, 0, 0, 3),
+      make_signal("Amplitude", 55, 8, kMotorola, true, 0.5, -20, -84, 43.5),
+      make_signal("Counter", 63, 4, kMotorola, false, 1, 0, 0, 15),
+      make_signal("Crc4", 59, 4, kMotorola, false, 1, 0, 0, 15),
   };
   return m;
 }

@@ -11,6 +11,8 @@
 #include <optional>
 #include <vector>
 
+#include "protocol/tests/signal_builder.hpp"
+
 namespace agw::protocol {
 namespace {
 
@@ -18,22 +20,7 @@ using dbc::ByteOrder;
 using dbc::MuxRole;
 using dbc::ValueType;
 
-dbc::Signal make_signal(std::string name, std::uint32_t start, std::uint32_t length,
-                        ByteOrder order = ByteOrder::kLittleEndian, bool is_signed = false,
-                        double factor = 1.0, double offset = 0.0, double min = 0.0,
-                        double max = 0.0) {
-  dbc::Signal s;
-  s.name = std::move(name);
-  s.start_bit = start;
-  s.length = length;
-  s.byte_order = order;
-  s.is_signed = is_signed;
-  s.factor = factor;
-  s.offset = offset;
-  s.minimum = min;
-  s.maximum = max;
-  return s;
-}
+using test::make_signal;
 
 dbc::Message make_message(std::uint32_t size, std::vector<dbc::Signal> signals) {
   dbc::Message m;
