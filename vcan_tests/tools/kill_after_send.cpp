@@ -22,13 +22,9 @@
 #include <cstring>
 #include <string>
 
-namespace {
+#include "common/clock.hpp"
 
-std::int64_t now_ns() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+namespace {
 
 bool parse_hex(const std::string& hex, can_frame& frame) {
   if (hex.size() % 2 != 0 || hex.size() > 16) return false;
@@ -74,7 +70,7 @@ int main(int argc, char** argv) {
   long pid = 0;
   long delay_us = 0;
   while (std::scanf("%ld %ld", &pid, &delay_us) == 2) {
-    const std::int64_t sent = now_ns();
+    const std::int64_t sent = agw::common::monotonic_ns();
     if (::write(sock, &frame, sizeof frame) != static_cast<ssize_t>(sizeof frame)) {
       std::fprintf(stdout, "error write %s\n", std::strerror(errno));
       std::fflush(stdout);
@@ -86,7 +82,7 @@ int main(int argc, char** argv) {
     while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
     const int rc = ::kill(static_cast<pid_t>(pid), SIGKILL);
-    const std::int64_t killed = now_ns();
+    const std::int64_t killed = agw::common::monotonic_ns();
     if (rc != 0)
       std::fprintf(stdout, "error kill %s\n", std::strerror(errno));
     else

@@ -46,17 +46,13 @@
 #include <string>
 #include <vector>
 
+#include "common/clock.hpp"
+
 namespace {
 
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) {
   g_stop = 1;
-}
-
-std::int64_t now_ns(clockid_t clock) {
-  timespec ts{};
-  ::clock_gettime(clock, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 timespec to_timespec(std::int64_t ns) {
@@ -185,15 +181,15 @@ int main(int argc, char** argv) {
   // narrowest of five brackets (a preemption in between would skew every stamp).
   std::int64_t real_minus_mono = 0, best = INT64_MAX;
   for (int i = 0; i < 5; ++i) {
-    const std::int64_t a = now_ns(CLOCK_MONOTONIC);
-    const std::int64_t r = now_ns(CLOCK_REALTIME);
-    const std::int64_t b = now_ns(CLOCK_MONOTONIC);
+    const std::int64_t a = agw::common::monotonic_ns();
+    const std::int64_t r = agw::common::realtime_ns();
+    const std::int64_t b = agw::common::monotonic_ns();
     if (b - a < best) {
       best = b - a;
       real_minus_mono = r - (a + (b - a) / 2);
     }
   }
-  const std::int64_t mono0 = now_ns(CLOCK_MONOTONIC);
+  const std::int64_t mono0 = agw::common::monotonic_ns();
   const std::int64_t start = mono0 + 10 * period_ns;
   LatenessFile lateness;
   if (!lateness_path.empty() &&
@@ -233,7 +229,7 @@ int main(int argc, char** argv) {
     const bool stamp_deadline = stamp == "deadline" || no_send;
     std::int64_t woke = 0;
     if (!stamp_deadline) {
-      woke = now_ns(CLOCK_MONOTONIC);
+      woke = agw::common::monotonic_ns();
       ++syscalls;
     }
     const auto s = static_cast<std::uint32_t>(seq);
@@ -252,7 +248,7 @@ int main(int argc, char** argv) {
       }
     }
     if (stamp_deadline) {
-      woke = now_ns(CLOCK_MONOTONIC);  // after the write (--no-send: the wake-up)
+      woke = agw::common::monotonic_ns();  // after the write (--no-send: the wake-up)
       ++syscalls;
     }
     const std::int64_t done = woke;
