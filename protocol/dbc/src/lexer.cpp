@@ -168,6 +168,25 @@ std::optional<std::string> Lexer::expect_string(std::string_view what) {
   advance();
   std::string raw;
   while (true) {
+    // The characters up to the next quote, backslash or CR are taken at once (most strings are a
+    // single such run), converted from Windows-1252 when the file is; line breaks inside the run
+    // are counted on the way. What the escapes and CRs add is ASCII, the same in both encodings.
+    std::size_t end = pos_;
+    while (end < text_.size()) {
+      const char c = text_[end];
+      if (c == '"' || c == '\\' || c == '\r') break;
+      if (c == '\n') {
+        ++line_;
+        line_start_ = end + 1;
+      }
+      ++end;
+    }
+    const std::string_view run = text_.substr(pos_, end - pos_);
+    if (cp1252_)
+      append_cp1252_as_utf8(raw, run);
+    else
+      raw.append(run);
+    pos_ = end;
     if (eof()) {
       sink_.error(start, fmt::format("unterminated string ({}): expected '\"' before the end "
                                      "of the file",
@@ -192,10 +211,7 @@ std::optional<std::string> Lexer::expect_string(std::string_view what) {
     raw.push_back(c);
     advance();
   }
-  if (!cp1252_) return raw;
-  std::string converted;
-  append_cp1252_as_utf8(converted, raw);
-  return converted;
+  return raw;
 }
 
 std::optional<AttributeValue> Lexer::expect_attribute_value(std::string_view what) {

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstring>
 
 namespace agw::protocol::dbc::detail {
 
@@ -11,6 +12,14 @@ std::size_t find_invalid_utf8(std::string_view text) noexcept {
   const std::size_t n = text.size();
   std::size_t i = 0;
   while (i < n) {
+    // Eight ASCII bytes at a time (a DBC is mostly ASCII).
+    std::uint64_t word = 0;
+    while (i + sizeof word <= n) {
+      std::memcpy(&word, p + i, sizeof word);
+      if ((word & 0x8080808080808080u) != 0) break;
+      i += sizeof word;
+    }
+    if (i >= n) break;
     const unsigned char c = p[i];
     if (c < 0x80) {
       ++i;
@@ -67,11 +76,17 @@ void append_code_point(std::string& out, std::uint32_t cp) {
 
 void append_cp1252_as_utf8(std::string& out, std::string_view text) {
   out.reserve(out.size() + text.size());
-  for (const char ch : text) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c < 0x80) {
-      out.push_back(ch);
-    } else if (c < 0xA0) {
+  std::size_t i = 0;
+  while (i < text.size()) {
+    // A run of ASCII bytes is the same in UTF-8: appended at once.
+    std::size_t end = i;
+    while (end < text.size() && static_cast<unsigned char>(text[end]) < 0x80)
+      ++end;
+    out.append(text, i, end - i);
+    if (end == text.size()) return;
+    const auto c = static_cast<unsigned char>(text[end]);
+    i = end + 1;
+    if (c < 0xA0) {
       append_code_point(out, kCp1252High[c - 0x80]);
     } else {
       append_code_point(out, c);  // 0xA0..0xFF equal Latin-1 / U+00A0..U+00FF
