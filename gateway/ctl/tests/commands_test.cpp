@@ -422,15 +422,21 @@ TEST(Calibrate, RefusedStartIsExitOneAndNothingElseIsSent) {
   EXPECT_NE(o.err.find("NACK_LOCKED: the gateway is locked"), std::string::npos) << o.err;
 }
 
-TEST(Calibrate, UnlocksFirstWithAKeyFile) {
-  CalibratingGateway g;
-  auto inner = g.gw.on_command;
-  g.gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+/// Makes `gw` locked: REQUEST_SEED answers seed 42, SEND_KEY unlocks (any key); other commands
+/// go to what `gw` answered before.
+void locked_until_key(FakeGateway& gw) {
+  gw.on_command =
+      [inner = gw.on_command](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
     const std::string c = testing::command_name(f);
     if (c == "REQUEST_SEED") return {response(c, "ACK", "IDLE", "LOCKED", {{"Seed", 42}})};
     if (c == "SEND_KEY") return {response(c, "ACK", "IDLE", "UNLOCKED")};
     return inner(f);
   };
+}
+
+TEST(Calibrate, UnlocksFirstWithAKeyFile) {
+  CalibratingGateway g;
+  locked_until_key(g.gw);
   const Outcome o = run_ctl(
       g.gw, {"-k", testing::write_key_file(), "calibrate", "--method", "ellipse", "--save"});
   EXPECT_EQ(o.status, kExitOk) << o.err;
@@ -495,13 +501,7 @@ TEST(Calibrate, AbortTypedAtTheMultipointPromptSendsAbort) {
 
 TEST(Calibrate, TimingSplitsTheRunIntoTheCtlsTimeAndTheGateways) {
   CalibratingGateway g;
-  auto inner = g.gw.on_command;
-  g.gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
-    const std::string c = testing::command_name(f);
-    if (c == "REQUEST_SEED") return {response(c, "ACK", "IDLE", "LOCKED", {{"Seed", 42}})};
-    if (c == "SEND_KEY") return {response(c, "ACK", "IDLE", "UNLOCKED")};
-    return inner(f);
-  };
+  locked_until_key(g.gw);
   const Outcome o = run_ctl(g.gw, {"-k", testing::write_key_file(), "--json", "--timing",
                                    "calibrate", "--method", "ellipse", "--save"});
   ASSERT_EQ(o.status, kExitOk) << o.err;
