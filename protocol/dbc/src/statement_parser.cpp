@@ -134,6 +134,21 @@ bool StatementParser::parse_value_descriptions(std::vector<ValueDescription>& en
   }
 }
 
+std::optional<StatementParser::RangeAndUnit> StatementParser::parse_range_and_unit() {
+  RangeAndUnit r;
+  if (!lex_.expect_char('[', "before the minimum")) return std::nullopt;
+  const auto minimum = lex_.expect_double("the minimum");
+  if (!minimum || !lex_.expect_char('|', "between minimum and maximum")) return std::nullopt;
+  const auto maximum = lex_.expect_double("the maximum");
+  if (!maximum || !lex_.expect_char(']', "after the maximum")) return std::nullopt;
+  auto unit = lex_.expect_string("the unit string");
+  if (!unit) return std::nullopt;
+  r.minimum = *minimum;
+  r.maximum = *maximum;
+  r.unit = std::move(*unit);
+  return r;
+}
+
 std::optional<std::uint32_t> StatementParser::expect_message_id(std::string_view what) {
   const auto raw = lex_.expect_uint(what, UINT32_MAX);
   if (!raw) return std::nullopt;

@@ -51,6 +51,13 @@ class StatementParser {
   /// `value "text"` pairs up to (not including) the ';'.
   bool parse_value_descriptions(std::vector<ValueDescription>& entries);
   std::optional<std::uint32_t> expect_message_id(std::string_view what);
+  struct RangeAndUnit {
+    double minimum = 0.0;
+    double maximum = 0.0;
+    std::string unit;
+  };
+  /// `[minimum|maximum] "unit"` of SG_ and EV_.
+  std::optional<RangeAndUnit> parse_range_and_unit();
 
   // ---- object statements (object_statements.cpp) ------------------------------------------
 
