@@ -1,6 +1,7 @@
 # calib/io — file formats: samples CSV, ANGLES.csv, scenario TOML, PARAMS.json. See DESIGN.md.
 add_library(agw_calib_io STATIC
   angles_csv.cpp
+  calibration_json.cpp
   error.cpp
   params_json.cpp
   samples_csv.cpp

@@ -12,13 +12,12 @@
 #include <optional>
 #include <set>
 
+#include "calib/io/calibration_json.hpp"
+
 namespace agw::calib::io {
 namespace {
 
 using Json = nlohmann::ordered_json;
-
-/// Rounding slack on the 30° spacing rule: 12 points 30° apart must pass after arithmetic.
-constexpr double kSpacingSlackDeg = 1e-9;
 
 // ---- positions ------------------------------------------------------------------------------
 
@@ -124,7 +123,7 @@ std::pair<std::size_t, std::size_t> line_col(std::string_view text, std::size_t 
   return {line, offset - start + 1};
 }
 
-// ---- validation -----------------------------------------------------------------------------
+// ---- the document (the calibration object: calibration_json.hpp) ----------------------------
 
 class ParamsReader {
  public:
@@ -133,6 +132,8 @@ class ParamsReader {
 
   std::optional<IoError> error;
   const JsonIndex& index() const { return index_; }
+
+  bool fail(const JsonFieldError& e) { return fail(e.code, e.path.pointer(), e.message); }
 
   bool fail(IoErrc code, const std::string& pointer, std::string message) {
     if (error) return false;
@@ -150,62 +151,6 @@ class ParamsReader {
     error = IoError{make_error_code(code), std::string(source_), line, col,
                     fmt::format("{}: {}", pointer.empty() ? "/" : pointer, std::move(message))};
     return false;
-  }
-
-  /// The object at `pointer` with exactly the keys `keys`.
-  bool object(const Json& j, const std::string& pointer,
-              std::initializer_list<std::string_view> keys,
-              std::initializer_list<std::string_view> optional = {}) {
-    if (!j.is_object())
-      return fail(IoErrc::kWrongType, pointer,
-                  fmt::format("expected an object, found {}", j.type_name()));
-    for (const auto& [key, value] : j.items()) {
-      const bool known = std::find(keys.begin(), keys.end(), key) != keys.end() ||
-                         std::find(optional.begin(), optional.end(), key) != optional.end();
-      if (!known) {
-        std::string list;
-        for (auto k : keys)
-          list += fmt::format("{}{}", list.empty() ? "" : ", ", k);
-        for (auto k : optional)
-          list += fmt::format(", {}", k);
-        return fail(IoErrc::kUnknownKey, pointer + "/" + key,
-                    fmt::format("unknown key \"{}\" (known: {})", key, list));
-      }
-    }
-    for (auto k : keys)
-      if (!j.contains(k))
-        return fail(IoErrc::kMissingKey, pointer, fmt::format("missing key \"{}\"", k));
-    return true;
-  }
-
-  bool number(const Json& j, const std::string& pointer, double lo, double hi, bool hi_open,
-              double& out) {
-    if (!j.is_number())
-      return fail(IoErrc::kWrongType, pointer,
-                  fmt::format("expected a number, found {}", j.type_name()));
-    const double v = j.get<double>();
-    if (!std::isfinite(v) || v < lo || v > hi || (hi_open && v == hi))
-      return fail(IoErrc::kOutOfRange, pointer,
-                  fmt::format("{} is out of range [{}, {}{}", v, lo, hi, hi_open ? ")" : "]"));
-    out = v;
-    return true;
-  }
-
-  bool integer(const Json& j, const std::string& pointer, std::int64_t lo, std::int64_t hi,
-               std::int64_t& out) {
-    if (!j.is_number_integer())
-      return fail(IoErrc::kWrongType, pointer,
-                  fmt::format("expected an integer, found {}",
-                              j.is_number() ? "a fraction" : j.type_name()));
-    if (j.is_number_unsigned() && j.get<std::uint64_t>() > static_cast<std::uint64_t>(hi))
-      return fail(IoErrc::kOutOfRange, pointer,
-                  fmt::format("{} is out of range [{}, {}]", j.dump(), lo, hi));
-    const auto v = j.get<std::int64_t>();
-    if (v < lo || v > hi)
-      return fail(IoErrc::kOutOfRange, pointer,
-                  fmt::format("{} is out of range [{}, {}]", v, lo, hi));
-    out = v;
-    return true;
   }
 
   bool read(const Json& root, ParamsFile& out) {
@@ -226,145 +171,20 @@ class ParamsReader {
       return fail(IoErrc::kUnsupportedFormat, "/version",
                   fmt::format("version {} is not supported (this build reads version {})",
                               version.dump(), kParamsVersion));
-    if (!object(root, "", {"format", "version", "calibration"}, {"fit_report"})) return false;
+    if (auto keys = check_exact_keys(root, JsonPath(), {"format", "version", "calibration"},
+                                     {"fit_report"});
+        !keys)
+      return fail(keys.error());
     if (root.contains("fit_report")) {
       if (!root["fit_report"].is_object())
         return fail(IoErrc::kWrongType, "/fit_report",
                     fmt::format("expected an object, found {}", root["fit_report"].type_name()));
       out.fit_report = root["fit_report"];
     }
-    return calibration(root["calibration"], "/calibration", out.calibration);
-  }
-
-  bool calibration(const Json& j, const std::string& p, calib::Calibration& c) {
-    if (!object(j, p,
-                {"calibrated", "electrical", "mechanical", "harmonics", "table", "zero_offset_deg",
-                 "direction"}))
-      return false;
-    if (!j["calibrated"].is_boolean())
-      return fail(IoErrc::kWrongType, p + "/calibrated",
-                  fmt::format("expected true or false, found {}", j["calibrated"].type_name()));
-    c.calibrated = j["calibrated"].get<bool>();
-
-    const Json& e = j["electrical"];
-    const std::string pe = p + "/electrical";
-    if (!object(e, pe,
-                {"offset_sin_v", "offset_cos_v", "amplitude_sin_v", "amplitude_cos_v", "beta_rad"}))
-      return false;
-    auto& el = c.electrical;
-    constexpr double kQuarterPi = std::numbers::pi / 4;
-    if (!number(e["offset_sin_v"], pe + "/offset_sin_v", -5.0, 5.0, false, el.offset_sin) ||
-        !number(e["offset_cos_v"], pe + "/offset_cos_v", -5.0, 5.0, false, el.offset_cos) ||
-        !number(e["amplitude_sin_v"], pe + "/amplitude_sin_v", 0.0, 10.0, false,
-                el.amplitude_sin) ||
-        !number(e["amplitude_cos_v"], pe + "/amplitude_cos_v", 0.0, 10.0, false,
-                el.amplitude_cos) ||
-        !number(e["beta_rad"], pe + "/beta_rad", -kQuarterPi, kQuarterPi, false, el.beta_rad))
-      return false;
-    if (el.amplitude_sin == 0.0)
-      return fail(IoErrc::kOutOfRange, pe + "/amplitude_sin_v", "must be > 0");
-    if (el.amplitude_cos == 0.0)
-      return fail(IoErrc::kOutOfRange, pe + "/amplitude_cos_v", "must be > 0");
-
-    const Json& mech = j["mechanical"];
-    if (!mech.is_string())
-      return fail(IoErrc::kWrongType, p + "/mechanical",
-                  fmt::format("expected a string, found {}", mech.type_name()));
-    const std::string m = mech.get<std::string>();
-    if (m == "none")
-      c.mechanical = calib::MechanicalCorrection::kNone;
-    else if (m == "harmonic")
-      c.mechanical = calib::MechanicalCorrection::kHarmonic;
-    else if (m == "table")
-      c.mechanical = calib::MechanicalCorrection::kTable;
-    else
-      return fail(IoErrc::kInvalidValue, p + "/mechanical",
-                  fmt::format("\"{}\" is not one of \"none\", \"harmonic\", \"table\"", m));
-
-    if (!harmonics(j["harmonics"], p + "/harmonics", c.harmonics)) return false;
-    if (!table(j["table"], p + "/table", c.table)) return false;
-    if (c.mechanical == calib::MechanicalCorrection::kHarmonic && c.harmonics.count == 0)
-      return fail(IoErrc::kInvalidValue, p + "/harmonics",
-                  "mechanical is \"harmonic\" but there are no harmonics");
-    if (c.mechanical == calib::MechanicalCorrection::kTable && c.table.count == 0)
-      return fail(IoErrc::kInvalidValue, p + "/table",
-                  "mechanical is \"table\" but the table is empty");
-
-    // One turn, as calib::calibrate() and the gateway produce it.
-    if (!number(j["zero_offset_deg"], p + "/zero_offset_deg", 0.0, 360.0, true, c.zero_offset_deg))
-      return false;
-    std::int64_t dir = 0;
-    if (!integer(j["direction"], p + "/direction", -1, 1, dir)) return false;
-    if (dir == 0) return fail(IoErrc::kOutOfRange, p + "/direction", "must be 1 or -1");
-    c.direction = static_cast<std::int8_t>(dir);
-    return true;
-  }
-
-  bool harmonics(const Json& j, const std::string& p, calib::HarmonicCorrection& h) {
-    if (!j.is_array())
-      return fail(IoErrc::kWrongType, p, fmt::format("expected an array, found {}", j.type_name()));
-    if (j.size() > calib::kMaxHarmonics)
-      return fail(IoErrc::kOutOfRange, p,
-                  fmt::format("{} harmonics, at most {}", j.size(), calib::kMaxHarmonics));
-    h = {};
-    for (std::size_t k = 0; k < j.size(); ++k) {
-      const std::string pk = fmt::format("{}/{}", p, k);
-      if (!object(j[k], pk, {"order", "cos_deg", "sin_deg"})) return false;
-      std::int64_t order = 0;
-      // Orders the run-time path evaluates (AngleProcessor ignores others as "not calibrated").
-      if (!integer(j[k]["order"], pk + "/order", 1, calib::kMaxHarmonicOrder, order)) return false;
-      for (std::size_t i = 0; i < k; ++i)
-        if (h.order[i] == order)
-          return fail(IoErrc::kInvalidValue, pk + "/order",
-                      fmt::format("order {} appears twice (also {}/{}): orders must be unique",
-                                  order, p, i));
-      h.order[k] = static_cast<std::uint8_t>(order);
-      if (!number(j[k]["cos_deg"], pk + "/cos_deg", -90.0, 90.0, false, h.cos_coef[k]) ||
-          !number(j[k]["sin_deg"], pk + "/sin_deg", -90.0, 90.0, false, h.sin_coef[k]))
-        return false;
-      h.count = static_cast<std::uint8_t>(k + 1);
-    }
-    return true;
-  }
-
-  bool table(const Json& j, const std::string& p, calib::MultipointTable& t) {
-    if (!j.is_array())
-      return fail(IoErrc::kWrongType, p, fmt::format("expected an array, found {}", j.type_name()));
-    if (j.size() > calib::kMaxTablePoints)
-      return fail(IoErrc::kOutOfRange, p,
-                  fmt::format("{} points, at most {}", j.size(), calib::kMaxTablePoints));
-    t = {};
-    for (std::size_t k = 0; k < j.size(); ++k) {
-      const std::string pk = fmt::format("{}/{}", p, k);
-      if (!object(j[k], pk, {"measured_deg", "error_deg"})) return false;
-      if (!number(j[k]["measured_deg"], pk + "/measured_deg", 0.0, 360.0, true,
-                  t.measured_deg[k]) ||
-          !number(j[k]["error_deg"], pk + "/error_deg", -90.0, 90.0, false, t.error_deg[k]))
-        return false;
-      if (k > 0) {
-        const double gap = t.measured_deg[k] - t.measured_deg[k - 1];
-        if (!(gap > 0.0))
-          return fail(
-              IoErrc::kInvalidValue, pk + "/measured_deg",
-              fmt::format("{} does not ascend from {}: the table must be in ascending order",
-                          t.measured_deg[k], t.measured_deg[k - 1]));
-        if (gap > kMaxTableSpacingDeg + kSpacingSlackDeg)
-          return fail(
-              IoErrc::kInvalidValue, pk + "/measured_deg",
-              fmt::format("{:.6g} deg after the previous point: spacing above {} deg is refused",
-                          gap, kMaxTableSpacingDeg));
-      }
-      t.count = static_cast<std::uint16_t>(k + 1);
-    }
-    if (t.count > 0) {
-      const double wrap = 360.0 - t.measured_deg[t.count - 1] + t.measured_deg[0];
-      if (wrap > kMaxTableSpacingDeg + kSpacingSlackDeg)
-        return fail(
-            IoErrc::kInvalidValue, fmt::format("{}/{}", p, t.count - 1),
-            fmt::format("{:.6g} deg from the last point round to the first: spacing above {} "
-                        "deg is refused",
-                        wrap, kMaxTableSpacingDeg));
-    }
+    auto calibration = read_calibration_json(root["calibration"], JsonPath().key("calibration"),
+                                             kParamsJsonPolicy);
+    if (!calibration) return fail(calibration.error());
+    out.calibration = *calibration;
     return true;
   }
 

@@ -15,8 +15,9 @@
 // Reading is strict: a missing or unknown key, a wrong type, a value out of range, harmonic
 // orders not unique, a table not ascending or with a gap above 30° (wrap-around included), a
 // "harmonic"/"table" correction without entries — each an IoError with file:line:col of the
-// offending key and its JSON pointer. Numbers are written with 17 significant digits, so a
-// Calibration reads back bit-identical.
+// offending key and its JSON pointer (the "calibration" object is read by calibration_json.hpp
+// with kParamsJsonPolicy). Numbers are written with 17 significant digits, so a Calibration
+// reads back bit-identical.
 #pragma once
 
 #include <expected>

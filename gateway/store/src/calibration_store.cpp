@@ -12,13 +12,13 @@
 #include <optional>
 #include <utility>
 
+#include "calib/io/calibration_json.hpp"
 #include "calib/io/params_json.hpp"
 
 namespace agw::gateway {
 namespace {
 
-using nlohmann::json;
-using nlohmann::ordered_json;
+using json = nlohmann::ordered_json;
 
 constexpr std::string_view kTrailerPrefix = "sha256 ";
 constexpr std::size_t kDigestHexLength = 64;
@@ -63,7 +63,8 @@ LoadResult failure(LoadStatus status, std::string message) {
   return result;
 }
 
-/// Field readers: error text (empty when fine) names the JSON path of the field.
+/// Readers of the envelope's fields (version, generation, calibration): error text (empty when
+/// fine) names the JSON path of the field.
 class FieldReader {
  public:
   explicit FieldReader(std::string_view name) : name_(name) {}
@@ -80,16 +81,6 @@ class FieldReader {
       return nullptr;
     }
     return &*it;
-  }
-
-  double number(const json& object, std::string_view key, std::string_view path) {
-    const json* value = member(object, key, path);
-    if (value == nullptr) return 0.0;
-    if (!value->is_number()) {
-      fail(fmt::format("{}.{}", path, key), "not a number");
-      return 0.0;
-    }
-    return value->get<double>();
   }
 
   std::optional<std::int64_t> integer(const json& object, std::string_view key,
@@ -121,73 +112,6 @@ class FieldReader {
   std::string_view name_;
   std::string error_;
 };
-
-void read_calibration(FieldReader& r, const json& c, calib::Calibration& out) {
-  constexpr std::string_view kPath = "calibration";
-  if (const json* cal = r.member(c, "calibrated", kPath)) {
-    if (!cal->is_boolean())
-      r.fail("calibration.calibrated", "not a boolean");
-    else
-      out.calibrated = cal->get<bool>();
-  }
-  if (const json* e = r.member(c, "electrical", kPath)) {
-    constexpr std::string_view kE = "calibration.electrical";
-    out.electrical.offset_sin = r.number(*e, "offset_sin_v", kE);
-    out.electrical.offset_cos = r.number(*e, "offset_cos_v", kE);
-    out.electrical.amplitude_sin = r.number(*e, "amplitude_sin_v", kE);
-    out.electrical.amplitude_cos = r.number(*e, "amplitude_cos_v", kE);
-    out.electrical.beta_rad = r.number(*e, "beta_rad", kE);
-  }
-  if (const json* m = r.member(c, "mechanical", kPath)) {
-    const std::string_view kinds[] = {"none", "harmonic", "table"};
-    bool found = false;
-    if (m->is_string()) {
-      for (std::size_t i = 0; i < std::size(kinds); ++i) {
-        if (m->get_ref<const std::string&>() == kinds[i]) {
-          out.mechanical = static_cast<calib::MechanicalCorrection>(i);
-          found = true;
-        }
-      }
-    }
-    if (!found) r.fail("calibration.mechanical", "not one of \"none\", \"harmonic\", \"table\"");
-  }
-  if (const json* h = r.member(c, "harmonics", kPath)) {
-    if (!h->is_array() || h->size() > calib::kMaxHarmonics) {
-      r.fail("calibration.harmonics",
-             fmt::format("not an array of at most {} entries", calib::kMaxHarmonics));
-    } else {
-      out.harmonics.count = static_cast<std::uint8_t>(h->size());
-      for (std::size_t i = 0; i < h->size() && r.ok(); ++i) {
-        const std::string path = fmt::format("calibration.harmonics[{}]", i);
-        const auto order = r.integer((*h)[i], "order", path);
-        if (order && (*order < 1 || *order > 255)) r.fail(path + ".order", "not in 1..255");
-        if (order && r.ok()) out.harmonics.order[i] = static_cast<std::uint8_t>(*order);
-        out.harmonics.cos_coef[i] = r.number((*h)[i], "cos_deg", path);
-        out.harmonics.sin_coef[i] = r.number((*h)[i], "sin_deg", path);
-      }
-    }
-  }
-  if (const json* t = r.member(c, "table", kPath)) {
-    if (!t->is_array() || t->size() > calib::kMaxTablePoints) {
-      r.fail("calibration.table",
-             fmt::format("not an array of at most {} entries", calib::kMaxTablePoints));
-    } else {
-      out.table.count = static_cast<std::uint16_t>(t->size());
-      for (std::size_t i = 0; i < t->size() && r.ok(); ++i) {
-        const std::string path = fmt::format("calibration.table[{}]", i);
-        out.table.measured_deg[i] = r.number((*t)[i], "measured_deg", path);
-        out.table.error_deg[i] = r.number((*t)[i], "error_deg", path);
-      }
-    }
-  }
-  out.zero_offset_deg = r.number(c, "zero_offset_deg", kPath);
-  if (const auto d = r.integer(c, "direction", kPath)) {
-    if (*d != 1 && *d != -1)
-      r.fail("calibration.direction", "not 1 or -1");
-    else
-      out.direction = static_cast<std::int8_t>(*d);
-  }
-}
 
 }  // namespace
 
@@ -258,7 +182,7 @@ std::string validate_calibration(const calib::Calibration& c) {
 }
 
 std::string encode_calibration_file(const calib::Calibration& c, std::uint64_t generation) {
-  ordered_json doc;
+  json doc;
   doc["format"] = kStoreFormatName;
   doc["version"] = kStoreFormatVersion;
   doc["generation"] = generation;
@@ -331,8 +255,15 @@ LoadResult decode_calibration_file(std::string_view bytes, std::string_view name
   result.status = LoadStatus::kLoaded;
   const auto generation = r.integer(doc, "generation", "");
   if (generation && *generation < 0) r.fail("generation", "negative");
-  if (const json* c = r.member(doc, "calibration", ""))
-    read_calibration(r, *c, result.stored.calibration);
+  if (const json* c = r.member(doc, "calibration", ""); c != nullptr && r.ok()) {
+    // The one Calibration JSON reader; the ranges are validate_calibration()'s, below.
+    auto calibration = calib::io::read_calibration_json(
+        *c, calib::io::JsonPath().key("calibration"), calib::io::kLenientJsonPolicy);
+    if (!calibration)
+      r.fail(calibration.error().path.dotted(), calibration.error().message);
+    else
+      result.stored.calibration = *calibration;
+  }
   if (!r.ok()) return failure(LoadStatus::kCorrupt, r.take_error());
   result.stored.generation = static_cast<std::uint64_t>(*generation);
   if (std::string why = validate_calibration(result.stored.calibration); !why.empty())
