@@ -19,6 +19,22 @@ namespace {
 
 using test::TempDir;
 
+/// Runs `child` in a forked process that drops root's permission override (if any), like the
+/// unprivileged service user, and returns its exit status: child()'s result, 10 when root could
+/// not be dropped, -1 when the child did not exit normally (or fork/waitpid failed).
+template <typename Child>
+int exit_status_as_service_user(Child child) {
+  const pid_t pid = ::fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(10);
+    ::_exit(child());
+  }
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status);
+}
+
 class StoreFiles : public ::testing::Test {
  protected:
   std::string path() const { return (dir_ / "calibration.json").string(); }
@@ -129,19 +145,13 @@ TEST_F(StoreFiles, UnreadableFile) {
   test::write_bytes(path(), good_file());
   ::chmod(path().c_str(), 0200);
   ::chmod(dir_.path().c_str(), 0755);
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(10);
+  const int status = exit_status_as_service_user([&] {
     PosixFileSystem fs;
     CalibrationStore store(path(), fs);
     const LoadResult r = store.load();
-    ::_exit(r.status == LoadStatus::kUnreadable && r.calibration_invalid() ? 0 : 1);
-  }
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "an unreadable file must load as kUnreadable";
+    return r.status == LoadStatus::kUnreadable && r.calibration_invalid() ? 0 : 1;
+  });
+  EXPECT_EQ(status, 0) << "an unreadable file must load as kUnreadable";
 }
 
 TEST_F(StoreFiles, NoWritePermission) {
@@ -149,23 +159,17 @@ TEST_F(StoreFiles, NoWritePermission) {
   const std::string old_bytes = test::read_bytes(path());
   ::chmod(path().c_str(), 0644);
   ::chmod(dir_.path().c_str(), 0555);  // no new files (the temporary) in the directory
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(10);
+  const int status = exit_status_as_service_user([&] {
     PosixFileSystem fs;
     CalibrationStore store(path(), fs);
-    if (store.load().status != LoadStatus::kLoaded) ::_exit(2);
+    if (store.load().status != LoadStatus::kLoaded) return 2;
     const auto r = store.save(test::sample_calibration(3.0));
-    if (r) ::_exit(3);
-    if (r.error().step != SaveStep::kCreate) ::_exit(4);
-    if (r.error().code != std::errc::permission_denied) ::_exit(5);
-    ::_exit(0);
-  }
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "exit code names the failed expectation (see test)";
+    if (r) return 3;
+    if (r.error().step != SaveStep::kCreate) return 4;
+    if (r.error().code != std::errc::permission_denied) return 5;
+    return 0;
+  });
+  EXPECT_EQ(status, 0) << "exit code names the failed expectation (see test)";
   ::chmod(dir_.path().c_str(), 0755);
   EXPECT_EQ(test::read_bytes(path()), old_bytes);
   EXPECT_EQ(load().stored.calibration, test::sample_calibration());
