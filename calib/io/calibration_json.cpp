@@ -13,6 +13,19 @@
 
 namespace agw::calib::io {
 
+std::string json_pointer_token(std::string_view key) {
+  std::string out;
+  for (const char c : key) {
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
+  }
+  return out;
+}
+
 JsonPath JsonPath::key(std::string_view k) const {
   JsonPath p = *this;
   p.steps_.emplace_back(std::string(k));
@@ -33,14 +46,7 @@ std::string JsonPath::pointer() const {
       out += std::to_string(*i);
       continue;
     }
-    for (const char c : std::get<std::string>(step)) {
-      if (c == '~')
-        out += "~0";
-      else if (c == '/')
-        out += "~1";
-      else
-        out += c;
-    }
+    out += json_pointer_token(std::get<std::string>(step));
   }
   return out;
 }

@@ -38,6 +38,9 @@
 
 namespace agw::calib::io {
 
+/// A key as one token of a JSON pointer (RFC 6901: "~" → "~0", "/" → "~1").
+[[nodiscard]] std::string json_pointer_token(std::string_view key);
+
 /// A place in a JSON document: object keys and array indices from the root.
 class JsonPath {
  public:

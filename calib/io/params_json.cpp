@@ -53,18 +53,6 @@ class JsonIndex {
     ++i_;
     return out;
   }
-  static std::string escape(const std::string& key) {
-    std::string out;
-    for (char c : key) {
-      if (c == '~')
-        out += "~0";
-      else if (c == '/')
-        out += "~1";
-      else
-        out += c;
-    }
-    return out;
-  }
   void value(const std::string& pointer) {
     if (i_ >= s_.size()) return;
     offsets_.emplace(pointer, i_);
@@ -75,7 +63,7 @@ class JsonIndex {
       while (i_ < s_.size() && s_[i_] != '}') {
         const std::size_t key_at = i_;
         const std::string key = string();
-        const std::string child = pointer + "/" + escape(key);
+        const std::string child = pointer + "/" + json_pointer_token(key);
         if (!seen.insert(key).second && !duplicate) duplicate = {child, key_at};
         ws();
         ++i_;  // ':'
