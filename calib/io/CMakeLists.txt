@@ -1,6 +1,7 @@
 # calib/io — file formats: samples CSV, ANGLES.csv, scenario TOML, PARAMS.json. See DESIGN.md.
 add_library(agw_calib_io STATIC
   src/angles_csv.cpp
+  src/calibration_json.cpp
   src/error.cpp
   src/params_json.cpp
   src/samples_csv.cpp

@@ -101,11 +101,23 @@ inline calib::Calibration stored_calibration() {
   return sample_calibration(0.25);
 }
 
+/// What a machine needs besides its engine, job runner and sink, for the tests that wire one
+/// by hand: a manual clock, security off, and a store on the real file system in a fresh
+/// directory (nothing stored).
+struct UnsecuredStoreParts {
+  security::ManualClock clock;
+  ScriptedRandom random;
+  security::SecuritySession security = security::SecuritySession::disabled(clock, random);
+  TempDir dir;
+  store::PosixFileSystem fs;
+  store::CalibrationStore store{(dir / "cal.json").string(), fs};
+};
+
 class MachineFixture : public ::testing::Test {
  protected:
   MachineFixture() {
     store::PosixFileSystem real;
-    store::CalibrationStore writer(dir_.file("cal.json"), real);
+    store::CalibrationStore writer((dir_ / "cal.json").string(), real);
     EXPECT_TRUE(writer.save(stored_calibration()));
     initial_ = store_.load();
     EXPECT_EQ(initial_.status, store::LoadStatus::kLoaded) << initial_.message;
@@ -186,7 +198,7 @@ class MachineFixture : public ::testing::Test {
   ScriptedRandom random_;
   TempDir dir_;
   FaultInjectingFileSystem fs_;
-  store::CalibrationStore store_{dir_.file("cal.json"), fs_};
+  store::CalibrationStore store_{(dir_ / "cal.json").string(), fs_};
   store::LoadResult initial_;
   FakeEngine engine_;
   ManualJobRunner jobs_;

@@ -422,15 +422,21 @@ TEST(Calibrate, RefusedStartIsExitOneAndNothingElseIsSent) {
   EXPECT_NE(o.err.find("NACK_LOCKED: the gateway is locked"), std::string::npos) << o.err;
 }
 
-TEST(Calibrate, UnlocksFirstWithAKeyFile) {
-  CalibratingGateway g;
-  auto inner = g.gw.on_command;
-  g.gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+/// Makes `gw` locked: REQUEST_SEED answers seed 42, SEND_KEY unlocks (any key); other commands
+/// go to what `gw` answered before.
+void locked_until_key(FakeGateway& gw) {
+  gw.on_command =
+      [inner = gw.on_command](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
     const std::string c = testing::command_name(f);
     if (c == "REQUEST_SEED") return {response(c, "ACK", "IDLE", "LOCKED", {{"Seed", 42}})};
     if (c == "SEND_KEY") return {response(c, "ACK", "IDLE", "UNLOCKED")};
     return inner(f);
   };
+}
+
+TEST(Calibrate, UnlocksFirstWithAKeyFile) {
+  CalibratingGateway g;
+  locked_until_key(g.gw);
   const Outcome o = run_ctl(
       g.gw, {"-k", testing::write_key_file(), "calibrate", "--method", "ellipse", "--save"});
   EXPECT_EQ(o.status, kExitOk) << o.err;
@@ -438,20 +444,28 @@ TEST(Calibrate, UnlocksFirstWithAKeyFile) {
             (std::vector<std::string>{"REQUEST_SEED", "SEND_KEY", "START_CALIBRATION", "SAVE"}));
 }
 
-TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
-  // Progress every 100 ms for ever: the gateway is alive, the collection does not end.
-  FakeGateway gw;
-  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
+/// A gateway that answers START_CALIBRATION (COLLECTING) and then sends CALIBRATION_PROGRESS
+/// frames in `cal_state` with `progress` every 100 ms for 10 s, but never a result; other
+/// commands get ACK in IDLE.
+void progress_without_result(FakeGateway& gw, std::string_view cal_state,
+                             std::vector<std::pair<std::string, double>> progress) {
+  gw.on_command = [&gw, cal_state,
+                   progress](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
     const std::string c = testing::command_name(f);
     if (c == "START_CALIBRATION") {
       for (int i = 1; i <= 100; ++i)
-        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", "COLLECTING", "UNLOCKED",
-                            {{"Progress", 1}, {"CollectedRevolutions", 0.01}}),
+        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", cal_state, "UNLOCKED", progress),
                    gw.clock + i * 100ms);
       return {response(c, "ACK", "COLLECTING")};
     }
     return {response(c, "ACK", "IDLE")};
   };
+}
+
+TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
+  // Progress every 100 ms for ever: the gateway is alive, the collection does not end.
+  FakeGateway gw;
+  progress_without_result(gw, "COLLECTING", {{"Progress", 1}, {"CollectedRevolutions", 0.01}});
   const Outcome o =
       run_ctl(gw, {"calibrate", "--method", "ellipse", "--collect-timeout", "2", "--save"});
   EXPECT_EQ(o.status, kExitNoAnswer) << o.err;
@@ -463,17 +477,7 @@ TEST(Calibrate, CollectionThatNeverEndsIsAbortedAtTheCollectTimeout) {
 TEST(Calibrate, FitThatNeverEndsIsAbortedAtTheFitTimeout) {
   // The collection ends (FITTING), then progress frames keep the link alive but no result comes.
   FakeGateway gw;
-  gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
-    const std::string c = testing::command_name(f);
-    if (c == "START_CALIBRATION") {
-      for (int i = 1; i <= 100; ++i)
-        gw.push_at(response("CALIBRATION_PROGRESS", "ACK", "FITTING", "UNLOCKED",
-                            {{"Progress", 100}, {"CollectedRevolutions", 1}}),
-                   gw.clock + i * 100ms);
-      return {response(c, "ACK", "COLLECTING")};
-    }
-    return {response(c, "ACK", "IDLE")};
-  };
+  progress_without_result(gw, "FITTING", {{"Progress", 100}, {"CollectedRevolutions", 1}});
   const Outcome o = run_ctl(gw, {"calibrate", "--method", "ellipse", "--fit-timeout", "3"});
   EXPECT_EQ(o.status, kExitNoAnswer) << o.err;
   EXPECT_EQ(gw.sent_commands(), (std::vector<std::string>{"START_CALIBRATION", "ABORT"}));
@@ -497,13 +501,7 @@ TEST(Calibrate, AbortTypedAtTheMultipointPromptSendsAbort) {
 
 TEST(Calibrate, TimingSplitsTheRunIntoTheCtlsTimeAndTheGateways) {
   CalibratingGateway g;
-  auto inner = g.gw.on_command;
-  g.gw.on_command = [&](const protocol::CanFrame& f) -> std::vector<protocol::CanFrame> {
-    const std::string c = testing::command_name(f);
-    if (c == "REQUEST_SEED") return {response(c, "ACK", "IDLE", "LOCKED", {{"Seed", 42}})};
-    if (c == "SEND_KEY") return {response(c, "ACK", "IDLE", "UNLOCKED")};
-    return inner(f);
-  };
+  locked_until_key(g.gw);
   const Outcome o = run_ctl(g.gw, {"-k", testing::write_key_file(), "--json", "--timing",
                                    "calibrate", "--method", "ellipse", "--save"});
   ASSERT_EQ(o.status, kExitOk) << o.err;

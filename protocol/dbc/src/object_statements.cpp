@@ -232,18 +232,13 @@ bool StatementParser::parse_signal(SourceLocation at) {
   if (!factor || !lex_.expect_char(',', "between factor and offset")) return false;
   const auto offset = lex_.expect_double("the offset");
   if (!offset || !lex_.expect_char(')', "after the offset")) return false;
-  if (!lex_.expect_char('[', "before the minimum")) return false;
-  const auto minimum = lex_.expect_double("the minimum");
-  if (!minimum || !lex_.expect_char('|', "between minimum and maximum")) return false;
-  const auto maximum = lex_.expect_double("the maximum");
-  if (!maximum || !lex_.expect_char(']', "after the maximum")) return false;
-  auto unit = lex_.expect_string("the unit string");
-  if (!unit) return false;
+  auto range = parse_range_and_unit();
+  if (!range) return false;
   signal.factor = *factor;
   signal.offset = *offset;
-  signal.minimum = *minimum;
-  signal.maximum = *maximum;
-  signal.unit = std::move(*unit);
+  signal.minimum = range->minimum;
+  signal.maximum = range->maximum;
+  signal.unit = std::move(range->unit);
   // Receivers: the rest of the line, separated by ',' or blanks.
   while (true) {
     lex_.skip_blanks();
@@ -292,15 +287,22 @@ bool StatementParser::parse_mux_indicator(std::string_view mux, Signal& signal) 
   return true;
 }
 
+std::optional<std::string> StatementParser::expect_unique_name(std::string_view keyword,
+                                                               std::string_view what,
+                                                               std::string_view kind) {
+  lex_.skip_space();
+  const SourceLocation at = lex_.here();
+  auto name = lex_.expect_name(what);
+  if (name && !defined_names_.insert(fmt::format("{} {}", keyword, *name)).second)
+    sink_.quirk(at, fmt::format("second {} named '{}'", kind, *name));
+  return name;
+}
+
 bool StatementParser::parse_value_table() {
   return terminated("VAL_TABLE_", database_.value_tables, [&](ValueTable& table) {
-    lex_.skip_space();
-    const SourceLocation at = lex_.here();
-    auto name = lex_.expect_name("a value table name after VAL_TABLE_");
+    auto name =
+        expect_unique_name("VAL_TABLE_", "a value table name after VAL_TABLE_", "value table");
     if (!name) return false;
-    if (!defined_names_.insert("VAL_TABLE_ " + *name).second) {
-      sink_.quirk(at, fmt::format("second value table named '{}'", *name));
-    }
     table.name = std::move(*name);
     return parse_value_descriptions(table.entries);
   });
@@ -308,34 +310,25 @@ bool StatementParser::parse_value_table() {
 
 bool StatementParser::parse_environment_variable() {
   return terminated("EV_", database_.environment_variables, [&](EnvironmentVariable& ev) {
-    lex_.skip_space();
-    const SourceLocation at = lex_.here();
-    auto name = lex_.expect_name("an environment variable name after EV_");
+    auto name =
+        expect_unique_name("EV_", "an environment variable name after EV_", "environment variable");
     if (!name) return false;
-    if (!defined_names_.insert("EV_ " + *name).second) {
-      sink_.quirk(at, fmt::format("second environment variable named '{}'", *name));
-    }
     ev.name = std::move(*name);
     if (!lex_.expect_char(':', "after the environment variable name")) return false;
     const auto type = lex_.expect_uint("the type 0 (integer), 1 (float) or 2 (string)", 2);
     if (!type) return false;
     ev.type = static_cast<std::uint32_t>(*type);
-    if (!lex_.expect_char('[', "before the minimum")) return false;
-    const auto minimum = lex_.expect_double("the minimum");
-    if (!minimum || !lex_.expect_char('|', "between minimum and maximum")) return false;
-    const auto maximum = lex_.expect_double("the maximum");
-    if (!maximum || !lex_.expect_char(']', "after the maximum")) return false;
-    auto unit = lex_.expect_string("the unit string");
-    if (!unit) return false;
+    auto range = parse_range_and_unit();
+    if (!range) return false;
     const auto initial = lex_.expect_double("the initial value");
     if (!initial) return false;
     const auto id = lex_.expect_uint("the environment variable id", UINT32_MAX);
     if (!id) return false;
     auto access = lex_.expect_name("the access type (DUMMY_NODE_VECTORn)");
     if (!access) return false;
-    ev.minimum = *minimum;
-    ev.maximum = *maximum;
-    ev.unit = std::move(*unit);
+    ev.minimum = range->minimum;
+    ev.maximum = range->maximum;
+    ev.unit = std::move(range->unit);
     ev.initial_value = *initial;
     ev.id = static_cast<std::uint32_t>(*id);
     ev.access_type = std::move(*access);

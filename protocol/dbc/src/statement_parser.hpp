@@ -51,6 +51,13 @@ class StatementParser {
   /// `value "text"` pairs up to (not including) the ';'.
   bool parse_value_descriptions(std::vector<ValueDescription>& entries);
   std::optional<std::uint32_t> expect_message_id(std::string_view what);
+  struct RangeAndUnit {
+    double minimum = 0.0;
+    double maximum = 0.0;
+    std::string unit;
+  };
+  /// `[minimum|maximum] "unit"` of SG_ and EV_.
+  std::optional<RangeAndUnit> parse_range_and_unit();
 
   // ---- object statements (object_statements.cpp) ------------------------------------------
 
@@ -62,6 +69,10 @@ class StatementParser {
   bool message_id_from_raw(std::uint32_t raw, SourceLocation at, Message& message);
   bool parse_signal(SourceLocation at);
   static bool parse_mux_indicator(std::string_view mux, Signal& signal);
+  /// The name of a `keyword` object that should be unique (`what`: what expect_name() reports
+  /// missing); a second one of the name is a quirk ("second <kind> named '…'"), read all the same.
+  std::optional<std::string> expect_unique_name(std::string_view keyword, std::string_view what,
+                                                std::string_view kind);
   bool parse_value_table();
   bool parse_environment_variable();
 
