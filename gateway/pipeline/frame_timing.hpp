@@ -25,12 +25,15 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <expected>
 #include <memory>
 #include <new>
 #include <string>
 #include <system_error>
 
 #include "gateway/pipeline/cycle_clock.hpp"
+
+#include "common/text_file.hpp"
 
 namespace agw::gateway::pipeline {
 
@@ -83,8 +86,8 @@ class FrameTimingRecorder {
 
   /// Writes rows "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns,
   /// deadline_mono_ns,tick_due_mono_ns,wake_mono_ns,skipped", oldest first, complete or
-  /// not at all (common::AtomicTextFile). `what` describes a failure ("PATH: …").
-  std::error_code write_csv(const std::string& path, std::string& what) const;
+  /// not at all (common::AtomicTextFile); a failure names the path (FileError::to_string()).
+  [[nodiscard]] std::expected<void, common::FileError> write_csv(const std::string& path) const;
 
  private:
   std::unique_ptr<std::byte[]> storage_;  ///< capacity_ slots, constructed as records arrive

@@ -646,10 +646,9 @@ int GatewayDaemon::run() {
                                                : fmt::format("signal {}", sig));
   }
   if (p.timing) {
-    std::string what;
     const std::int64_t t0 = monotonic_ns();
-    if (p.timing->write_csv(c.timing_file, what))
-      p.log->error("timing record: {}", what);
+    if (const auto written = p.timing->write_csv(c.timing_file); !written)
+      p.log->error("timing record: {}", written.error().to_string());
     else
       p.log->info(
           "timing record: {} AngleData frames written to {} in {:.1f} ms (wake-up and send "

@@ -34,6 +34,7 @@
 #include "gateway/can/can_probe.hpp"
 #include "gateway/can/can_socket.hpp"
 #include "gateway/can/interface_monitor.hpp"
+#include "gateway/can/tests/test_frames.hpp"
 #include "gateway/loop/event_loop.hpp"
 
 namespace agw::gateway::can {
@@ -115,15 +116,7 @@ class VcanInterface {
                             << " (needs the vcan module and CAP_NET_ADMIN): run this test " \
                                "through scripts/vcan-run"
 
-protocol::CanFrame data_frame(std::uint32_t id, std::initializer_list<std::uint8_t> bytes,
-                              bool extended = false) {
-  protocol::CanFrame f;
-  f.id = id;
-  f.extended = extended;
-  f.len = static_cast<std::uint8_t>(bytes.size());
-  std::copy(bytes.begin(), bytes.end(), f.data.begin());
-  return f;
-}
+using test::data_frame;
 
 protocol::CanFrame counter_frame(std::uint32_t id, std::uint32_t n) {
   protocol::CanFrame f = data_frame(id, {0, 0, 0, 0});
@@ -536,6 +529,16 @@ class LinkRig {
   SteadyClock::time_point first_after_{};  // first frame at the probe after that
   std::uint64_t after_restore_ = 0;
 
+  /// The 1 s requirement on the time from the interface's return (`after`: the ip commands that
+  /// returned it) to the probe's first frame; the figure is printed and recorded as `property`.
+  void expect_resumed_within_1s(const char* what, const char* after, const char* property) const {
+    const double resume_ms = ms_since(restored_, first_after_);
+    EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of " << after;
+    std::printf("[ measured ] %s: resume %.2f ms after %s returned; %llu frames dropped\n", what,
+                resume_ms, after, static_cast<unsigned long long>(gw_.counters().tx_link_down));
+    ::testing::Test::RecordProperty(property, fmt::format("{:.2f}", resume_ms));
+  }
+
   /// State and counters of both ends, for failure messages.
   [[nodiscard]] std::string describe() const {
     const auto one = [](const char* who, const CanSocket& s) {
@@ -630,13 +633,7 @@ TEST(CanSocketVcan, LinkDownThenUpResumesWithinOneSecond) {
   ASSERT_GE(rig.transitions_.size(), 2u);
   EXPECT_EQ(rig.transitions_.front(), LinkState::kDown);
   EXPECT_EQ(rig.transitions_.back(), LinkState::kUp);
-  const double resume_ms = ms_since(rig.restored_, rig.first_after_);
-  EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of `ip link set up`";
-  std::printf(
-      "[ measured ] down/up: resume %.2f ms after `ip link set up` returned; "
-      "%llu frames dropped while down\n",
-      resume_ms, static_cast<unsigned long long>(c.tx_link_down));
-  ::testing::Test::RecordProperty("resume_ms_down_up", fmt::format("{:.2f}", resume_ms));
+  rig.expect_resumed_within_1s("down/up", "`ip link set up`", "resume_ms_down_up");
 }
 
 TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
@@ -674,13 +671,7 @@ TEST(CanSocketVcan, InterfaceRemovedAndReAddedIsReBound) {
   EXPECT_EQ(c.tx_errors, 0u);
   ASSERT_FALSE(rig.transitions_.empty());
   EXPECT_EQ(rig.transitions_.back(), LinkState::kUp);
-  const double resume_ms = ms_since(rig.restored_, rig.first_after_);
-  EXPECT_LT(resume_ms, 1000.0) << "the gateway must resume within 1 s of the interface's return";
-  std::printf(
-      "[ measured ] del/add: resume %.2f ms after `ip link add` + `set up` returned; "
-      "%llu frames dropped while absent\n",
-      resume_ms, static_cast<unsigned long long>(c.tx_link_down));
-  ::testing::Test::RecordProperty("resume_ms_del_add", fmt::format("{:.2f}", resume_ms));
+  rig.expect_resumed_within_1s("del/add", "`ip link add` + `set up`", "resume_ms_del_add");
 }
 
 TEST(CanSocketVcan, FiltersAndErrorMaskSurviveReAdd) {

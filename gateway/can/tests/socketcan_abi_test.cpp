@@ -11,18 +11,12 @@
 #include <cstring>
 #include <vector>
 
+#include "gateway/can/tests/test_frames.hpp"
+
 namespace agw::gateway::can {
 namespace {
 
-protocol::CanFrame classic(std::uint32_t id, std::initializer_list<std::uint8_t> bytes,
-                           bool extended = false) {
-  protocol::CanFrame f;
-  f.id = id;
-  f.extended = extended;
-  f.len = static_cast<std::uint8_t>(bytes.size());
-  std::copy(bytes.begin(), bytes.end(), f.data.begin());
-  return f;
-}
+using test::data_frame;
 
 protocol::CanFrame round_trip(const protocol::CanFrame& in, std::size_t expected_size) {
   const auto k = to_kernel(in);
@@ -36,7 +30,7 @@ protocol::CanFrame round_trip(const protocol::CanFrame& in, std::size_t expected
 }
 
 TEST(SocketCanAbi, StandardFrameLayout) {
-  const protocol::CanFrame f = classic(0x190, {1, 2, 3});
+  const protocol::CanFrame f = data_frame(0x190, {1, 2, 3});
   const auto k = to_kernel(f);
   ASSERT_TRUE(k);
   ASSERT_EQ(wire_size(f), CAN_MTU);
@@ -51,13 +45,13 @@ TEST(SocketCanAbi, StandardFrameLayout) {
 }
 
 TEST(SocketCanAbi, ExtendedRemoteAndErrorFlags) {
-  const protocol::CanFrame ext = classic(0x18DAF110, {0xAA}, true);
+  const protocol::CanFrame ext = data_frame(0x18DAF110, {0xAA}, true);
   canfd_frame k = to_kernel(ext).value();
   ASSERT_EQ(wire_size(ext), CAN_MTU);
   EXPECT_EQ(k.can_id, 0x18DAF110u | CAN_EFF_FLAG);
   EXPECT_EQ(round_trip(ext, CAN_MTU), ext);
 
-  protocol::CanFrame rtr = classic(0x123, {});
+  protocol::CanFrame rtr = data_frame(0x123, {});
   rtr.remote = true;
   rtr.len = 4;  // requested DLC
   k = to_kernel(rtr).value();
@@ -66,7 +60,7 @@ TEST(SocketCanAbi, ExtendedRemoteAndErrorFlags) {
   EXPECT_EQ(k.len, 4);
   EXPECT_EQ(round_trip(rtr, CAN_MTU), rtr);
 
-  protocol::CanFrame err = classic(CAN_ERR_BUSOFF | CAN_ERR_CRTL, {0, 0x20, 0, 0, 0, 0, 0, 0});
+  protocol::CanFrame err = data_frame(CAN_ERR_BUSOFF | CAN_ERR_CRTL, {0, 0x20, 0, 0, 0, 0, 0, 0});
   err.error = true;
   k = to_kernel(err).value();
   ASSERT_EQ(wire_size(err), CAN_MTU);
@@ -91,15 +85,16 @@ TEST(SocketCanAbi, FdFrameWithFlags) {
 }
 
 TEST(SocketCanAbi, RejectsWhatTheWireCannotCarry) {
-  EXPECT_EQ(to_kernel(classic(0x800, {})).error(), CanErrc::kInvalidId) << "12-bit id as standard";
-  EXPECT_EQ(to_kernel(classic(0x20000000, {}, true)).error(), CanErrc::kInvalidId)
+  EXPECT_EQ(to_kernel(data_frame(0x800, {})).error(), CanErrc::kInvalidId)
+      << "12-bit id as standard";
+  EXPECT_EQ(to_kernel(data_frame(0x20000000, {}, true)).error(), CanErrc::kInvalidId)
       << "30-bit id as extended";
 
-  protocol::CanFrame long_classic = classic(1, {});
+  protocol::CanFrame long_classic = data_frame(1, {});
   long_classic.len = 9;
   EXPECT_EQ(to_kernel(long_classic).error(), CanErrc::kInvalidLength);
 
-  protocol::CanFrame fd = classic(1, {});
+  protocol::CanFrame fd = data_frame(1, {});
   fd.fd = true;
   for (const unsigned bad : {9u, 13u, 33u, 63u, 65u}) {
     fd.len = static_cast<std::uint8_t>(bad);

@@ -28,12 +28,10 @@ const FrameTiming& FrameTimingRecorder::at(std::size_t i) const noexcept {
       reinterpret_cast<const FrameTiming*>(storage_.get() + slot * sizeof(FrameTiming)));
 }
 
-std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::string& what) const {
+std::expected<void, common::FileError> FrameTimingRecorder::write_csv(
+    const std::string& path) const {
   auto file = common::AtomicTextFile::create(path);
-  if (!file) {
-    what = file.error().to_string();
-    return file.error().code;
-  }
+  if (!file) return std::unexpected(file.error());
   fmt::memory_buffer text;
   fmt::format_to(std::back_inserter(text),
                  "sequence,alive,result,sample_t_s,sample_mono_ns,send_mono_ns,send_real_ns,"
@@ -51,11 +49,7 @@ std::error_code FrameTimingRecorder::write_csv(const std::string& path, std::str
     }
   }
   file->write(std::string_view(text.data(), text.size()));
-  if (auto ok = file->commit(); !ok) {
-    what = ok.error().to_string();
-    return ok.error().code;
-  }
-  return {};
+  return file->commit();
 }
 
 }  // namespace agw::gateway::pipeline

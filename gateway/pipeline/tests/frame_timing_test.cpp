@@ -52,8 +52,8 @@ TEST(FrameTiming, CsvReadsBack) {
     r.record(record(i));
   const auto path = std::filesystem::temp_directory_path() /
                     ("agw-timing-" + std::to_string(::getpid()) + ".csv");
-  std::string what;
-  ASSERT_FALSE(r.write_csv(path.string(), what)) << what;
+  const auto written = r.write_csv(path.string());
+  ASSERT_TRUE(written) << written.error().to_string();
   std::ifstream in(path);
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);)
@@ -115,8 +115,9 @@ TEST(FrameTiming, NowFollowsTheClockOnceCalibrated) {
 
 TEST(FrameTiming, UnwritableFileIsReported) {
   FrameTimingRecorder r(1);
-  std::string what;
-  EXPECT_TRUE(r.write_csv("/nonexistent-dir/t.csv", what));
+  const auto written = r.write_csv("/nonexistent-dir/t.csv");
+  ASSERT_FALSE(written);
+  const std::string what = written.error().to_string();
   EXPECT_TRUE(what.starts_with("/nonexistent-dir/t.csv: ")) << what;
 }
 
