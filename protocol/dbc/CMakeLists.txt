@@ -12,7 +12,7 @@ add_library(agw_dbc STATIC
   src/resolve.cpp
   src/layout_check.cpp
   src/writer.cpp)
-target_link_libraries(agw_dbc PUBLIC agw_warnings PRIVATE fmt::fmt)
+target_link_libraries(agw_dbc PUBLIC agw_warnings PRIVATE agw_common fmt::fmt)
 
 agw_add_gtest(agw_dbc_test
   SOURCES tests/parser_test.cpp tests/writer_test.cpp

@@ -7,7 +7,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <fstream>
 #include <system_error>
 #include <utility>
 
@@ -16,6 +15,8 @@
 #include "protocol/dbc/src/statement_parser.hpp"
 #include "protocol/dbc/src/statements.hpp"
 #include "protocol/dbc/src/text_encoding.hpp"
+
+#include "common/text_file.hpp"
 
 namespace agw::protocol::dbc {
 
@@ -75,26 +76,16 @@ ParseResult parse_file(const std::filesystem::path& path, ParseOptions options) 
   if (options.file_name.empty() || options.file_name == "<input>") {
     options.file_name = path.string();
   }
-  auto fail = [&](std::string message) {
+  // The one whole-file read of the tree (common/text_file.hpp): "cannot open: <reason>",
+  // "cannot read: <reason>", or the size limit, refused before the file is read.
+  auto text = common::read_text_file(path, options.limits.max_input_bytes);
+  if (!text) {
     ParseResult result;
-    result.diagnostics.push_back({Severity::kError, options.file_name, {}, std::move(message)});
+    result.diagnostics.push_back(
+        {Severity::kError, options.file_name, {}, std::move(text.error().message)});
     return result;
-  };
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) return fail(fmt::format("cannot read the file: {}", ec.message()));
-  if (size > options.limits.max_input_bytes) {
-    return fail(fmt::format("file of {} bytes is larger than the limit of {} bytes", size,
-                            options.limits.max_input_bytes));
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return fail("cannot open the file for reading");
-  std::string text(static_cast<std::size_t>(size), '\0');
-  in.read(text.data(), static_cast<std::streamsize>(size));
-  if (in.gcount() != static_cast<std::streamsize>(size)) {
-    return fail("cannot read the file: short read");
-  }
-  return parse(text, options);
+  return parse(*text, options);
 }
 
 ParseResult parse_file(const std::filesystem::path& path, Mode mode) {

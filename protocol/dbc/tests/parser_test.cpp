@@ -687,8 +687,18 @@ TEST(ParseFile, MissingFileIsADiagnostic) {
   const ParseResult r = parse_file("/nonexistent/x.dbc", Mode::kStrict);
   ASSERT_FALSE(r.ok());
   ASSERT_EQ(r.diagnostics.size(), 1u);
-  EXPECT_TRUE(
-      format(r.diagnostics[0]).starts_with("/nonexistent/x.dbc: error: cannot read the file"))
+  EXPECT_EQ(format(r.diagnostics[0]),
+            "/nonexistent/x.dbc: error: cannot open: No such file or directory");
+}
+
+TEST(ParseFile, DirectoryIsADiagnosticWithTheReason) {
+  const std::string dir = ::testing::TempDir();
+  const ParseResult r = parse_file(dir, Mode::kStrict);
+  ASSERT_FALSE(r.ok());
+  ASSERT_EQ(r.diagnostics.size(), 1u);
+  EXPECT_TRUE(format(r.diagnostics[0]).starts_with(dir + ": error: cannot "))
+      << format(r.diagnostics[0]);
+  EXPECT_NE(format(r.diagnostics[0]).find("directory"), std::string::npos)
       << format(r.diagnostics[0]);
 }
 
