@@ -1,6 +1,6 @@
 // common/text_file.hpp — reading a whole file, and writing one so that it appears complete or
 // not at all. The one home of both for every layer (calib/io's formats, the gateway's
-// configuration and timing record; the DBC parser can read through read_text_file too).
+// configuration and timing record, the DBC parser).
 //
 // Contract:
 //  - read_text_file(path, max_bytes) returns the file's bytes exactly (no newline translation).
